@@ -1,0 +1,2 @@
+//! WGS-84 navigation (work in progress).
+pub mod earth;
