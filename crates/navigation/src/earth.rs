@@ -129,7 +129,9 @@ mod tests {
     fn val_wgs84_derived_constants() {
         assert_relative_eq!(B_M, 6_356_752.314_2, epsilon = 1e-4);
         assert_relative_eq!(E2, 6.694_379_990_14e-3, epsilon = 1e-14);
-        assert_relative_eq!(SOMIGLIANA_K, 0.001_931_852_652_41, epsilon = 1e-13);
+        // k is derived here from gamma_e and gamma_p, which TR8350.2 rounds to
+        // 11 significant digits (5e-11 m/s²): k then agrees to about 1e-11.
+        assert_relative_eq!(SOMIGLIANA_K, 0.001_931_852_652_41, epsilon = 1e-11);
         assert_relative_eq!(M_RATIO, 0.003_449_786_506_84, epsilon = 1e-13);
     }
 

@@ -1,2 +1,14 @@
-//! WGS-84 navigation (work in progress).
+#![doc = include_str!("../README.md")]
+#![deny(missing_docs)]
+
 pub mod earth;
+mod error;
+pub mod mechanization;
+mod state;
+mod strapdown;
+
+pub use earth::GravityModel;
+pub use error::NavError;
+pub use mechanization::{EarthModel, Mechanization};
+pub use state::{MAX_ABS_LAT_RAD, NavState, level};
+pub use strapdown::{ImuInput, Strapdown};

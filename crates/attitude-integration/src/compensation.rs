@@ -1,0 +1,390 @@
+//! High-rate body-frame compensation: from gyro/accelerometer samples to the
+//! rotation vector and specific-force velocity increment of each interval.
+//!
+//! # Method
+//!
+//! Over the current interval `[t_{k−1}, t_k]` (length `h`, `u = (t − t_{k−1})/h`)
+//! the angular rate and specific force are modelled as polynomials of degree
+//! `d ≤ 2`, `ω(u) h = Σ Â_i uⁱ` and `f(u) h = Σ F̂_i uⁱ`, fitted to the most
+//! recent samples (the current one and up to two before it):
+//!
+//! * increments: the polynomial's integrals over the last `d + 1` intervals
+//!   equal the measured increments (two intervals give the classical
+//!   two-sample coning and sculling algorithms exactly; three give their
+//!   quadratic extension);
+//! * rates: the polynomial passes through the last `d + 1` rate samples
+//!   (linear = the trapezoid model of most strapdown codes, quadratic =
+//!   third-order accurate, still causal: no sample after `t_k` is used).
+//!
+//! Uneven sample spacing is handled exactly (the fit uses the real times).
+//! For polynomial inputs the Bortz equation and the velocity equation are
+//! then integrated in closed form to second order in angle:
+//!
+//! * `φ = Δθ + ½ ∫ α × ω dt`, with `α(t) = ∫_{t_{k−1}}^t ω`; for the
+//!   polynomial model `½ ∫ α × ω = ½ Σ_{i<j} (Â_i × Â_j) (1/(i+1) − 1/(j+1)) / (i+j+2)`;
+//! * `Δv_sf = Δv + ½ Δθ × Δv + ½ ∫ (α × f + υ × ω) dt` (Savage's rotation and
+//!   sculling terms, `υ(t) = ∫ f`), the integral being
+//!   `½ Σ_{i≠j} (Â_i × F̂_j) (1/(i+1) − 1/(j+1)) / (i+j+2)`.
+//!
+//! The third-order Bortz term `(1/12) ∫ α × (α × ω)` is omitted: it vanishes
+//! for rotation about a fixed axis and is of order `|Δθ|³` otherwise.
+
+use crate::error::AttitudeError;
+use crate::imu::{BodyIncrement, IncrementSample, RateSample};
+use nalgebra::Vector3;
+
+/// How many increments the coning/sculling model spans (increment input).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum IncrementAlgorithm {
+    /// Constant rate and specific force within each interval: no coning or
+    /// sculling term, only the rotation term `½ Δθ × Δv`.
+    OneSample,
+    /// Linear model over the last two intervals: the classical two-sample
+    /// algorithm, `φ = Δθ_k + Δθ_{k−1} × Δθ_k / 12`.
+    TwoSample,
+    /// Quadratic model over the last three intervals.
+    #[default]
+    ThreeSample,
+}
+
+/// How rate samples are interpolated within an interval (rate input).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RateAlgorithm {
+    /// Linear between the two end samples (trapezoid increments).
+    Linear,
+    /// Quadratic through the two end samples and the one before.
+    #[default]
+    Quadratic,
+}
+
+/// One past interval (or sample) kept for the polynomial fit.
+#[derive(Debug, Clone, Copy, Default)]
+struct Knot {
+    time_s: f64,
+    omega: Vector3<f64>,
+    f: Vector3<f64>,
+}
+
+/// Turns a stream of increment samples into [`BodyIncrement`]s.
+///
+/// The first sample only fixes the start time (its increment values cover
+/// an interval of unknown start and are ignored); every later sample yields
+/// one compensated interval. Until enough history exists the model degree
+/// is lowered (one sample, then two).
+#[derive(Debug, Clone)]
+pub struct IncrementCompensator {
+    algorithm: IncrementAlgorithm,
+    last_time_s: Option<f64>,
+    /// Previous intervals, most recent first: (start time, Δθ, Δv).
+    history: [Knot; 2],
+    history_len: usize,
+}
+
+impl IncrementCompensator {
+    /// A compensator using `algorithm`.
+    pub fn new(algorithm: IncrementAlgorithm) -> Self {
+        IncrementCompensator {
+            algorithm,
+            last_time_s: None,
+            history: [Knot::default(); 2],
+            history_len: 0,
+        }
+    }
+
+    /// Feed the next sample; returns the compensated interval that ends at
+    /// `sample.time_s`, or `None` for the very first sample.
+    pub fn push(&mut self, sample: &IncrementSample) -> Result<Option<BodyIncrement>, AttitudeError> {
+        check_finite(&sample.dtheta_b, "dtheta_b", sample.time_s)?;
+        check_finite(&sample.dv_b, "dv_b", sample.time_s)?;
+        let Some(t0) = self.last_time_s else {
+            check_time(None, sample.time_s)?;
+            self.last_time_s = Some(sample.time_s);
+            return Ok(None);
+        };
+        let h = check_time(Some(t0), sample.time_s)?;
+        let wanted = match self.algorithm {
+            IncrementAlgorithm::OneSample => 0,
+            IncrementAlgorithm::TwoSample => 1,
+            IncrementAlgorithm::ThreeSample => 2,
+        };
+        let degree = wanted.min(self.history_len);
+        // Interval bounds in units of the current interval, u = (t − t0)/h.
+        let mut bounds = [(0.0, 1.0); 3];
+        let mut dtheta = [sample.dtheta_b, Vector3::zeros(), Vector3::zeros()];
+        let mut dv = [sample.dv_b, Vector3::zeros(), Vector3::zeros()];
+        let mut end = 0.0;
+        for j in 0..degree {
+            let k = &self.history[j];
+            let start = (k.time_s - t0) / h;
+            bounds[j + 1] = (start, end);
+            end = start;
+            dtheta[j + 1] = k.omega;
+            dv[j + 1] = k.f;
+        }
+        let row = |j: usize| {
+            let (p, q): (f64, f64) = bounds[j];
+            [q - p, (q * q - p * p) / 2.0, (q * q * q - p * p * p) / 3.0]
+        };
+        let (a, f) = fit(degree, row, &dtheta, &dv);
+        let out = finish(t0, h, sample.dtheta_b, sample.dv_b, &a, &f, degree);
+
+        self.history[1] = self.history[0];
+        self.history[0] = Knot { time_s: t0, omega: sample.dtheta_b, f: sample.dv_b };
+        self.history_len = (self.history_len + 1).min(2);
+        self.last_time_s = Some(sample.time_s);
+        Ok(Some(out))
+    }
+
+    /// Forget the history (for example after a data gap); the next sample
+    /// starts a new interval chain.
+    pub fn reset(&mut self) {
+        self.last_time_s = None;
+        self.history_len = 0;
+    }
+}
+
+/// Turns a stream of rate samples into [`BodyIncrement`]s: each sample
+/// after the first closes the interval from the previous sample.
+#[derive(Debug, Clone)]
+pub struct RateCompensator {
+    algorithm: RateAlgorithm,
+    /// Previous samples, most recent first.
+    history: [Knot; 2],
+    history_len: usize,
+}
+
+impl RateCompensator {
+    /// A compensator using `algorithm`.
+    pub fn new(algorithm: RateAlgorithm) -> Self {
+        RateCompensator { algorithm, history: [Knot::default(); 2], history_len: 0 }
+    }
+
+    /// Feed the next sample; returns the compensated interval from the
+    /// previous sample to this one, or `None` for the very first sample.
+    pub fn push(&mut self, sample: &RateSample) -> Result<Option<BodyIncrement>, AttitudeError> {
+        check_finite(&sample.omega_ib_b, "omega_ib_b", sample.time_s)?;
+        check_finite(&sample.f_b, "f_b", sample.time_s)?;
+        let previous = (self.history_len > 0).then(|| self.history[0].time_s);
+        let h = check_time(previous, sample.time_s)?;
+        let knot = Knot { time_s: sample.time_s, omega: sample.omega_ib_b, f: sample.f_b };
+        if self.history_len == 0 {
+            self.history[0] = knot;
+            self.history_len = 1;
+            return Ok(None);
+        }
+        let t0 = self.history[0].time_s;
+        let wanted = match self.algorithm {
+            RateAlgorithm::Linear => 1,
+            RateAlgorithm::Quadratic => 2,
+        };
+        let degree = wanted.min(self.history_len);
+        // Knots: current sample at u = 1, then history at u <= 0; values scaled by h.
+        let mut u = [1.0, 0.0, 0.0];
+        let mut omega_h = [knot.omega * h, Vector3::zeros(), Vector3::zeros()];
+        let mut f_h = [knot.f * h, Vector3::zeros(), Vector3::zeros()];
+        for j in 0..degree {
+            let k = &self.history[j];
+            u[j + 1] = (k.time_s - t0) / h;
+            omega_h[j + 1] = k.omega * h;
+            f_h[j + 1] = k.f * h;
+        }
+        let row = |j: usize| [1.0, u[j], u[j] * u[j]];
+        let (a, f) = fit(degree, row, &omega_h, &f_h);
+        // Integrals of the polynomial over u in [0, 1].
+        let integral = |c: &[Vector3<f64>; 3]| c[0] + c[1] / 2.0 + c[2] / 3.0;
+        let out = finish(t0, h, integral(&a), integral(&f), &a, &f, degree);
+
+        self.history[1] = self.history[0];
+        self.history[0] = knot;
+        self.history_len = (self.history_len + 1).min(2);
+        Ok(Some(out))
+    }
+
+    /// Forget the history (for example after a data gap).
+    pub fn reset(&mut self) {
+        self.history_len = 0;
+    }
+}
+
+/// Solve the `(degree+1)`-square system `Σ_i row(j)_i c_i = rhs_j` for the
+/// scaled polynomial coefficients of rate and specific force together.
+fn fit(
+    degree: usize,
+    row: impl Fn(usize) -> [f64; 3],
+    rhs_omega: &[Vector3<f64>; 3],
+    rhs_f: &[Vector3<f64>; 3],
+) -> ([Vector3<f64>; 3], [Vector3<f64>; 3]) {
+    let zero = Vector3::zeros();
+    let n = degree + 1;
+    // Inverse of the small moment matrix by cofactors (n <= 3).
+    let mut m = [[0.0; 3]; 3];
+    for (j, mj) in m.iter_mut().enumerate().take(n) {
+        *mj = row(j);
+    }
+    let inv: [[f64; 3]; 3] = match n {
+        1 => [[1.0 / m[0][0], 0.0, 0.0], [0.0; 3], [0.0; 3]],
+        2 => {
+            let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+            [
+                [m[1][1] / det, -m[0][1] / det, 0.0],
+                [-m[1][0] / det, m[0][0] / det, 0.0],
+                [0.0; 3],
+            ]
+        }
+        _ => {
+            let c = |r0: usize, r1: usize, c0: usize, c1: usize| m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0];
+            let det = m[0][0] * c(1, 2, 1, 2) - m[0][1] * c(1, 2, 0, 2) + m[0][2] * c(1, 2, 0, 1);
+            // inv[i][j] = cofactor(j, i) / det.
+            [
+                [c(1, 2, 1, 2) / det, -c(0, 2, 1, 2) / det, c(0, 1, 1, 2) / det],
+                [-c(1, 2, 0, 2) / det, c(0, 2, 0, 2) / det, -c(0, 1, 0, 2) / det],
+                [c(1, 2, 0, 1) / det, -c(0, 2, 0, 1) / det, c(0, 1, 0, 1) / det],
+            ]
+        }
+    };
+    let mut a = [zero; 3];
+    let mut f = [zero; 3];
+    for i in 0..n {
+        for j in 0..n {
+            a[i] += rhs_omega[j] * inv[i][j];
+            f[i] += rhs_f[j] * inv[i][j];
+        }
+    }
+    (a, f)
+}
+
+/// Coefficient `(1/(i+1) − 1/(j+1)) / (i+j+2)` of the second-order terms.
+const fn weight(i: usize, j: usize) -> f64 {
+    (1.0 / (i as f64 + 1.0) - 1.0 / (j as f64 + 1.0)) / (i as f64 + j as f64 + 2.0)
+}
+
+fn finish(
+    t_start_s: f64,
+    dt_s: f64,
+    dtheta: Vector3<f64>,
+    dv: Vector3<f64>,
+    a: &[Vector3<f64>; 3],
+    f: &[Vector3<f64>; 3],
+    degree: usize,
+) -> BodyIncrement {
+    let mut coning = Vector3::zeros();
+    let mut sculling = Vector3::zeros();
+    for i in 0..=degree {
+        for j in 0..=degree {
+            if i == j {
+                continue;
+            }
+            let w = weight(i, j);
+            if i < j {
+                coning += a[i].cross(&a[j]) * w;
+            }
+            sculling += a[i].cross(&f[j]) * w;
+        }
+    }
+    BodyIncrement {
+        t_start_s,
+        dt_s,
+        phi_b: dtheta + coning * 0.5,
+        dv_sf_b: dv + dtheta.cross(&dv) * 0.5 + sculling * 0.5,
+        dtheta_b: dtheta,
+        dv_b: dv,
+    }
+}
+
+fn check_finite(v: &Vector3<f64>, quantity: &'static str, time_s: f64) -> Result<(), AttitudeError> {
+    if !time_s.is_finite() {
+        return Err(AttitudeError::NonFinite { quantity: "time_s", time_s });
+    }
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(AttitudeError::NonFinite { quantity, time_s })
+    }
+}
+
+/// Interval length from `previous` to `time_s`, which must be positive and finite.
+fn check_time(previous: Option<f64>, time_s: f64) -> Result<f64, AttitudeError> {
+    let previous_s = previous.unwrap_or(f64::NEG_INFINITY);
+    if !time_s.is_finite() {
+        return Err(AttitudeError::NonFinite { quantity: "time_s", time_s });
+    }
+    let h = time_s - previous_s;
+    if previous.is_some() && !(h > 0.0) {
+        return Err(AttitudeError::TimeNotIncreasing { previous_s, time_s });
+    }
+    Ok(h)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn inc(t: f64, dtheta: [f64; 3], dv: [f64; 3]) -> IncrementSample {
+        IncrementSample { time_s: t, dtheta_b: Vector3::from(dtheta), dv_b: Vector3::from(dv) }
+    }
+
+    #[test]
+    fn val_two_sample_reduces_to_the_classical_formulas() {
+        // Savage (1998) two-sample coning and sculling on arbitrary increments.
+        let mut c = IncrementCompensator::new(IncrementAlgorithm::TwoSample);
+        let s0 = inc(0.0, [0.0; 3], [0.0; 3]);
+        let s1 = inc(0.01, [1e-3, -2e-3, 3e-3], [0.1, 0.02, -0.098]);
+        let s2 = inc(0.02, [-4e-3, 1e-3, 2.5e-3], [0.05, -0.03, -0.1]);
+        assert!(c.push(&s0).unwrap().is_none());
+        c.push(&s1).unwrap().unwrap();
+        let out = c.push(&s2).unwrap().unwrap();
+        let (t1, t2, v1, v2) = (s1.dtheta_b, s2.dtheta_b, s1.dv_b, s2.dv_b);
+        assert_relative_eq!(out.phi_b, t2 + t1.cross(&t2) / 12.0, epsilon = 1e-18);
+        let dv = v2 + t2.cross(&v2) / 2.0 + (t1.cross(&v2) + v1.cross(&t2)) / 12.0;
+        assert_relative_eq!(out.dv_sf_b, dv, epsilon = 1e-16);
+        assert_eq!(out.dt_s, 0.01);
+    }
+
+    #[test]
+    fn val_rate_polynomials_are_integrated_exactly() {
+        // For a rate that is exactly quadratic in time, the quadratic model's
+        // increment and coning term equal the closed-form integrals.
+        let a0 = Vector3::new(0.3, -0.2, 0.5);
+        let a1 = Vector3::new(-1.0, 2.0, 0.7);
+        let a2 = Vector3::new(4.0, 1.0, -3.0);
+        let omega = |t: f64| a0 + a1 * t + a2 * (t * t);
+        let (t0, h) = (0.2, 0.05);
+        let mut c = RateCompensator::new(RateAlgorithm::Quadratic);
+        // Uneven spacing on purpose.
+        for t in [t0 - 0.07, t0] {
+            c.push(&RateSample { time_s: t, omega_ib_b: omega(t), f_b: Vector3::zeros() }).unwrap();
+        }
+        let out = c
+            .push(&RateSample { time_s: t0 + h, omega_ib_b: omega(t0 + h), f_b: Vector3::zeros() })
+            .unwrap()
+            .unwrap();
+        // Closed form about t0: ω(t0+τ) = b0 + b1 τ + b2 τ².
+        let b0 = omega(t0);
+        let b1 = a1 + a2 * (2.0 * t0);
+        let b2 = a2;
+        let dtheta = b0 * h + b1 * (h * h / 2.0) + b2 * (h * h * h / 3.0);
+        let coning = (b0.cross(&b1) * h.powi(3) / 12.0) + b0.cross(&b2) * h.powi(4) / 12.0 + b1.cross(&b2) * h.powi(5) / 60.0;
+        assert_relative_eq!(out.dtheta_b, dtheta, epsilon = 1e-15);
+        assert_relative_eq!(out.phi_b - out.dtheta_b, coning, epsilon = 1e-15);
+    }
+
+    #[test]
+    fn regress_bad_input_is_an_error() {
+        let mut c = IncrementCompensator::new(IncrementAlgorithm::ThreeSample);
+        c.push(&inc(1.0, [0.0; 3], [0.0; 3])).unwrap();
+        assert!(matches!(
+            c.push(&inc(1.0, [0.0; 3], [0.0; 3])),
+            Err(AttitudeError::TimeNotIncreasing { .. })
+        ));
+        assert!(matches!(
+            c.push(&inc(2.0, [f64::NAN, 0.0, 0.0], [0.0; 3])),
+            Err(AttitudeError::NonFinite { quantity: "dtheta_b", .. })
+        ));
+        let mut r = RateCompensator::new(RateAlgorithm::Linear);
+        assert!(matches!(
+            r.push(&RateSample { time_s: f64::INFINITY, ..Default::default() }),
+            Err(AttitudeError::NonFinite { quantity: "time_s", .. })
+        ));
+    }
+}

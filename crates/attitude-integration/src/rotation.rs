@@ -1,0 +1,73 @@
+//! Rotation vectors and quaternions: the exact exponential map, with a
+//! series where the angle is small (the common case at high sample rates).
+
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+
+/// Below this angle (rad) the exponential map uses its Taylor series; the
+/// first omitted terms are `x⁶/46080` and `x⁶/645120`, below 2.2e-17 here,
+/// so the series is exact in double precision and avoids `sin_cos`.
+const SERIES_ANGLE_RAD: f64 = 1e-2;
+
+/// Unit quaternion of the rotation by the rotation vector `phi` (rad): the
+/// rotation by `|phi|` about `phi / |phi|`. Exact for any angle.
+#[inline]
+pub fn quat_from_rotation_vector(phi: &Vector3<f64>) -> UnitQuaternion<f64> {
+    let x2 = phi.norm_squared();
+    let (w, k) = if x2 < SERIES_ANGLE_RAD * SERIES_ANGLE_RAD {
+        // cos(x/2) and sin(x/2)/x to the x⁴ term.
+        let x4 = x2 * x2;
+        (1.0 - x2 / 8.0 + x4 / 384.0, 0.5 - x2 / 48.0 + x4 / 3840.0)
+    } else {
+        let x = x2.sqrt();
+        let (s, c) = (0.5 * x).sin_cos();
+        (c, s / x)
+    };
+    UnitQuaternion::new_unchecked(Quaternion::new(w, k * phi.x, k * phi.y, k * phi.z))
+}
+
+/// Rotation vector of a unit quaternion (the inverse of
+/// [`quat_from_rotation_vector`]), angle in `[0, π]`.
+pub fn rotation_vector_from_quat(q: &UnitQuaternion<f64>) -> Vector3<f64> {
+    // Choose the hemisphere with w >= 0 so the angle is at most π.
+    let (w, v) = if q.w < 0.0 { (-q.w, -q.imag()) } else { (q.w, q.imag()) };
+    let s = v.norm();
+    if s < 1e-8 {
+        // 2 atan2(s, w) / s -> 2/w (1 - s²/(3w²)) for small s.
+        v * (2.0 / w) * (1.0 - s * s / (3.0 * w * w))
+    } else {
+        v * (2.0 * s.atan2(w) / s)
+    }
+}
+
+/// Renormalise a quaternion that is unit to first order, by one Newton step
+/// of `|q| = 1` (no square root): `q (3 − |q|²) / 2`. Applied after every
+/// update, it keeps `|q| − 1` at the rounding level indefinitely.
+#[inline]
+pub fn renormalize(q: Quaternion<f64>) -> UnitQuaternion<f64> {
+    let n2 = q.norm_squared();
+    UnitQuaternion::new_unchecked(q * (0.5 * (3.0 - n2)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn val_exponential_matches_axis_angle_on_both_sides_of_the_series_switch() {
+        let axis = Vector3::new(0.3, -0.5, 0.8).normalize();
+        for angle in [0.0, 1e-12, 1e-6, 0.9e-2, 1.1e-2, 0.3, 2.0, 3.1] {
+            let q = quat_from_rotation_vector(&(axis * angle));
+            let reference = UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle);
+            assert_relative_eq!(q.coords, reference.coords, epsilon = 2e-16);
+            assert_relative_eq!(q.norm(), 1.0, epsilon = 2e-16);
+            assert_relative_eq!(rotation_vector_from_quat(&q), axis * angle, epsilon = 1e-15);
+        }
+    }
+
+    #[test]
+    fn val_renormalize_restores_unit_norm() {
+        let q = Quaternion::new(0.6, 0.8, 0.0, 0.0) * (1.0 + 1e-9);
+        assert_relative_eq!(renormalize(q).norm(), 1.0, epsilon = 1e-16);
+    }
+}

@@ -1,0 +1,209 @@
+//! The NED strapdown mechanization: one compensated body interval in, the
+//! next position, velocity and attitude out.
+//!
+//! # Velocity update
+//!
+//! Let `n(k−1)` be the navigation frame frozen at the start of the interval
+//! (an inertially fixed frame for the duration of the step). The velocity
+//! resolved in it, `u(t) = C_{n(t)}^{n(k−1)} v^n(t)`, obeys
+//! `u̇ = C_{b(t)}^{n(k−1)} f^b + C_{n(t)}^{n(k−1)} (g^n − ω_ie^n × v^n)`
+//! exactly (the frame-rotation part `ω_in × v` of the usual Coriolis term
+//! cancels against the rotation of the frame). Hence
+//!
+//! ```text
+//! v(k) = exp(−ζ) [ v(k−1) + C_b^n(k−1) Δv_sf^b + (I + ½ ζ×) (g^n − ω_ie^n × v^n)_mid Δt ]
+//! ```
+//!
+//! with `ζ = ω_in^n Δt` the navigation-frame rotation over the step and
+//! `Δv_sf^b` from [`abins_attitude::compensation`]. The bracket treats the
+//! specific-force and gravity integrals to the same (second) order in `ζ`,
+//! so a body at rest on the rotating Earth stays at rest to rounding: the
+//! `½ Δθ × Δv` term of one cancels the `½ ζ × g` term of the other.
+//! Gravity and Earth rate are evaluated at the interval midpoint (position
+//! and velocity extrapolated with the previous step's rates).
+//!
+//! # Position update
+//!
+//! Trapezoidal velocity with the radii of curvature at the midpoint:
+//! `lat += v̄_N Δt / (R_N + h)`, `lon += v̄_E Δt / ((R_E + h) cos L)`,
+//! `h −= v̄_D Δt`.
+//!
+//! # Attitude update
+//!
+//! `q_nb(k) = exp(−ζ) ⊗ q_nb(k−1) ⊗ exp(φ)` by
+//! [`abins_attitude::AttitudeIntegrator`], with the same `ζ`.
+
+use crate::earth::{self, GravityModel, Radii};
+use crate::error::NavError;
+use crate::state::NavState;
+use abins_attitude::rotation::quat_from_rotation_vector;
+use abins_attitude::{AttitudeIntegrator, BodyIncrement};
+use nalgebra::Vector3;
+
+/// Which Earth the mechanization navigates over.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum EarthModel {
+    /// WGS-84 ellipsoid, rotating at `ω_ie`, with the chosen normal-gravity model.
+    Wgs84 {
+        /// Normal gravity's variation with height.
+        gravity: GravityModel,
+    },
+    /// Flat, non-rotating Earth for lab data: constant gravity along +down,
+    /// no Earth rate, no transport rate; latitude and longitude advance
+    /// with the radii of curvature of the initial point held fixed (a local
+    /// tangent-plane map), so output stays in the same columns.
+    FlatLocal {
+        /// Gravity magnitude, m/s² (for example 9.80665).
+        gravity_mps2: f64,
+    },
+}
+
+impl Default for EarthModel {
+    fn default() -> Self {
+        EarthModel::Wgs84 { gravity: GravityModel::Wgs84 }
+    }
+}
+
+/// Earth quantities at one point, cached between steps.
+#[derive(Debug, Clone, Copy)]
+struct Local {
+    omega_ie_n: Vector3<f64>,
+    omega_en_n: Vector3<f64>,
+    g_n: Vector3<f64>,
+    /// R_N + h, m.
+    rn_h: f64,
+}
+
+/// Strapdown mechanization over one [`EarthModel`].
+#[derive(Debug, Clone)]
+pub struct Mechanization {
+    state: NavState,
+    earth: EarthModel,
+    attitude: AttitudeIntegrator,
+    /// `(R_N + h, (R_E + h) cos L)` fixed at the initial point, for `FlatLocal`.
+    flat_radii_m: (f64, f64),
+    /// Earth quantities at the previous step's midpoint (predictor input).
+    last: Local,
+}
+
+impl Mechanization {
+    /// Start from `initial` (validated) over `earth`.
+    pub fn try_new(initial: NavState, earth: EarthModel) -> Result<Self, NavError> {
+        initial.validate()?;
+        if let EarthModel::FlatLocal { gravity_mps2 } = earth
+            && !(gravity_mps2.is_finite() && gravity_mps2 >= 0.0)
+        {
+            return Err(NavError::InvalidParameter { what: "flat-Earth gravity, m/s²", value: gravity_mps2 });
+        }
+        let r = Radii::at(initial.lat_rad);
+        let mut m = Mechanization {
+            state: initial,
+            earth,
+            attitude: AttitudeIntegrator::new(initial.q_nb),
+            flat_radii_m: (
+                r.meridian_m + initial.alt_m,
+                (r.prime_vertical_m + initial.alt_m) * initial.lat_rad.cos(),
+            ),
+            last: Local { omega_ie_n: Vector3::zeros(), omega_en_n: Vector3::zeros(), g_n: Vector3::zeros(), rn_h: 1.0 },
+        };
+        let (lat, alt, v) = (initial.lat_rad, initial.alt_m, initial.v_n);
+        m.last = m.local(lat, alt, &v).0;
+        Ok(m)
+    }
+
+    /// The current state.
+    pub fn state(&self) -> &NavState {
+        &self.state
+    }
+
+    /// The Earth model in use.
+    pub fn earth(&self) -> EarthModel {
+        self.earth
+    }
+
+    /// Replace the state (for example after an external fix); the Earth model stays.
+    pub fn set_state(&mut self, state: NavState) -> Result<(), NavError> {
+        state.validate()?;
+        self.state = state;
+        self.attitude.set_q_nb(state.q_nb);
+        self.last = self.local(state.lat_rad, state.alt_m, &state.v_n).0;
+        Ok(())
+    }
+
+    /// Earth quantities and the radii (R_N + h, R_E + h) at a point.
+    #[inline]
+    fn local(&self, lat_rad: f64, alt_m: f64, v_n: &Vector3<f64>) -> (Local, (f64, f64), f64) {
+        match self.earth {
+            EarthModel::Wgs84 { gravity } => {
+                let (sin_lat, cos_lat) = lat_rad.sin_cos();
+                let x = 1.0 - earth::E2 * sin_lat * sin_lat;
+                let re = earth::A_M / x.sqrt();
+                let rn_h = re * (1.0 - earth::E2) / x + alt_m;
+                let re_h = re + alt_m;
+                let local = Local {
+                    omega_ie_n: Vector3::new(earth::OMEGA_IE_RADPS * cos_lat, 0.0, -earth::OMEGA_IE_RADPS * sin_lat),
+                    omega_en_n: Vector3::new(v_n.y / re_h, -v_n.x / rn_h, -v_n.y * sin_lat / (cos_lat * re_h)),
+                    g_n: gravity.gravity_n(lat_rad, alt_m),
+                    rn_h,
+                };
+                (local, (rn_h, re_h), cos_lat)
+            }
+            EarthModel::FlatLocal { gravity_mps2 } => {
+                let local = Local {
+                    omega_ie_n: Vector3::zeros(),
+                    omega_en_n: Vector3::zeros(),
+                    g_n: Vector3::new(0.0, 0.0, gravity_mps2),
+                    rn_h: self.flat_radii_m.0,
+                };
+                // The east radius was stored already multiplied by cos L0.
+                (local, self.flat_radii_m, 1.0)
+            }
+        }
+    }
+
+    /// Advance by one compensated interval, which must start at the state's time.
+    pub fn step(&mut self, inc: &BodyIncrement) -> Result<&NavState, NavError> {
+        let s = self.state;
+        let h = inc.dt_s;
+        if !(h > 0.0 && h.is_finite()) {
+            return Err(NavError::InvalidParameter { what: "interval length dt, s", value: h });
+        }
+        // Tolerate rounding in accumulated times (1e-9 relative).
+        if (inc.t_start_s - s.time_s).abs() > 1e-9 * s.time_s.abs().max(1.0) {
+            return Err(NavError::TimeMismatch { state_s: s.time_s, start_s: inc.t_start_s });
+        }
+        let c_nb = s.q_nb;
+        let dv_sf_n = c_nb.transform_vector(&inc.dv_sf_b);
+
+        // Predictor: midpoint velocity and position from the previous step's Earth quantities.
+        let p = &self.last;
+        let dv_pred = dv_sf_n + (p.g_n - (p.omega_ie_n * 2.0 + p.omega_en_n).cross(&s.v_n)) * h;
+        let v_mid = s.v_n + dv_pred * 0.5;
+        let lat_mid = s.lat_rad + 0.5 * h * v_mid.x / p.rn_h;
+        let alt_mid = s.alt_m - 0.5 * h * v_mid.z;
+
+        let (mid, (rn_h, re_h), cos_lat_mid) = self.local(lat_mid, alt_mid, &v_mid);
+        let zeta = (mid.omega_ie_n + mid.omega_en_n) * h;
+        let gravity_coriolis = mid.g_n - mid.omega_ie_n.cross(&v_mid);
+        let u = s.v_n + dv_sf_n + (gravity_coriolis + zeta.cross(&gravity_coriolis) * 0.5) * h;
+        let q_nn = quat_from_rotation_vector(&(-zeta));
+        let v_new = q_nn.transform_vector(&u);
+
+        let v_avg = (s.v_n + v_new) * 0.5;
+        let q_new = self.attitude.update(&inc.phi_b, &zeta);
+        self.state = NavState {
+            time_s: inc.t_start_s + h,
+            lat_rad: s.lat_rad + h * v_avg.x / rn_h,
+            lon_rad: s.lon_rad + h * v_avg.y / (re_h * cos_lat_mid),
+            alt_m: s.alt_m - h * v_avg.z,
+            v_n: v_new,
+            q_nb: q_new,
+        };
+        self.last = mid;
+        // One cheap test on the hot path; the full check names the culprit.
+        if !(self.state.lat_rad.abs() <= crate::state::MAX_ABS_LAT_RAD && (v_new.x + v_new.y + v_new.z).is_finite()) {
+            self.state.validate()?;
+        }
+        Ok(&self.state)
+    }
+}

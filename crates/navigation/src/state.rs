@@ -1,0 +1,82 @@
+//! The navigation state and its initialisation.
+
+use crate::error::NavError;
+use nalgebra::{UnitQuaternion, Vector3};
+
+/// Position, velocity and attitude at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NavState {
+    /// Time, s.
+    pub time_s: f64,
+    /// Geodetic latitude, rad.
+    pub lat_rad: f64,
+    /// Longitude, rad.
+    pub lon_rad: f64,
+    /// Height above the WGS-84 ellipsoid, m.
+    pub alt_m: f64,
+    /// Velocity relative to the Earth in NED, m/s.
+    pub v_n: Vector3<f64>,
+    /// Attitude, body (FRD) to NED.
+    pub q_nb: UnitQuaternion<f64>,
+}
+
+/// Highest |latitude| the NED mechanization accepts (the transport rate
+/// grows as `tan L`; a wander-azimuth frame would be needed closer to a pole).
+pub const MAX_ABS_LAT_RAD: f64 = 89.5 * std::f64::consts::PI / 180.0;
+
+impl NavState {
+    /// Check that every field is finite and the latitude usable.
+    pub fn validate(&self) -> Result<(), NavError> {
+        let t = self.time_s;
+        let finite = |x: f64, quantity| if x.is_finite() { Ok(()) } else { Err(NavError::NonFinite { quantity, time_s: t }) };
+        finite(t, "time_s")?;
+        finite(self.lat_rad, "lat_rad")?;
+        finite(self.lon_rad, "lon_rad")?;
+        finite(self.alt_m, "alt_m")?;
+        for x in self.v_n.iter() {
+            finite(*x, "v_n")?;
+        }
+        for x in self.q_nb.coords.iter() {
+            finite(*x, "q_nb")?;
+        }
+        if self.lat_rad.abs() > MAX_ABS_LAT_RAD {
+            return Err(NavError::Latitude {
+                lat_deg: self.lat_rad.to_degrees(),
+                limit_deg: MAX_ABS_LAT_RAD.to_degrees(),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Roll and pitch (rad) of a body at rest from its mean specific force
+/// `f_b` (m/s²): at rest `f^b = C_n^b (0, 0, −g)`, so
+/// `roll = atan2(−f_y, −f_z)`, `pitch = atan2(f_x, √(f_y² + f_z²))`.
+/// Heading is not observable from accelerometers.
+pub fn level(mean_f_b: &Vector3<f64>) -> Result<(f64, f64), NavError> {
+    let n = mean_f_b.norm();
+    if !n.is_finite() || n < 1.0 {
+        return Err(NavError::InvalidParameter { what: "mean specific force for levelling, m/s²", value: n });
+    }
+    let roll = (-mean_f_b.y).atan2(-mean_f_b.z);
+    let pitch = mean_f_b.x.atan2(mean_f_b.y.hypot(mean_f_b.z));
+    Ok((roll, pitch))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn val_levelling_inverts_the_static_specific_force() {
+        for (r, p) in [(0.2, -0.3), (-2.5, 1.2), (3.0, 0.0)] {
+            let q = UnitQuaternion::from_euler_angles(r, p, 1.0);
+            let f_b = q.inverse_transform_vector(&Vector3::new(0.0, 0.0, -9.8));
+            let (r2, p2) = level(&f_b).unwrap();
+            assert_relative_eq!(r2, r, epsilon = 1e-14);
+            assert_relative_eq!(p2, p, epsilon = 1e-14);
+        }
+        assert!(level(&Vector3::zeros()).is_err());
+    }
+}
