@@ -1,0 +1,133 @@
+//! Initial navigation state from flags or a TOML file (degrees at this edge).
+
+use abins_attitude::quat_from_euler;
+use abins_navigation::NavState;
+use anyhow::{Context, bail};
+use nalgebra::Vector3;
+use serde::Deserialize;
+use std::path::PathBuf;
+
+/// Initial-state flags; each overrides the same field of `--init FILE`.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct InitArgs {
+    /// TOML file with any of: lat_deg, lon_deg, alt_m, roll_deg, pitch_deg,
+    /// heading_deg, vn_mps, ve_mps, vd_mps.
+    #[arg(long, value_name = "FILE.toml")]
+    pub init: Option<PathBuf>,
+    /// Initial geodetic latitude, deg.
+    #[arg(long, allow_negative_numbers = true)]
+    pub lat: Option<f64>,
+    /// Initial longitude, deg.
+    #[arg(long, allow_negative_numbers = true)]
+    pub lon: Option<f64>,
+    /// Initial height above the WGS-84 ellipsoid, m.
+    #[arg(long, allow_negative_numbers = true)]
+    pub alt: Option<f64>,
+    /// Initial roll, deg.
+    #[arg(long, allow_negative_numbers = true)]
+    pub roll: Option<f64>,
+    /// Initial pitch, deg.
+    #[arg(long, allow_negative_numbers = true)]
+    pub pitch: Option<f64>,
+    /// Initial heading, deg.
+    #[arg(long, allow_negative_numbers = true)]
+    pub heading: Option<f64>,
+    /// Initial north velocity, m/s.
+    #[arg(long, allow_negative_numbers = true)]
+    pub vn: Option<f64>,
+    /// Initial east velocity, m/s.
+    #[arg(long, allow_negative_numbers = true)]
+    pub ve: Option<f64>,
+    /// Initial down velocity, m/s.
+    #[arg(long, allow_negative_numbers = true)]
+    pub vd: Option<f64>,
+}
+
+/// The `--init` file.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct InitFile {
+    lat_deg: Option<f64>,
+    lon_deg: Option<f64>,
+    alt_m: Option<f64>,
+    roll_deg: Option<f64>,
+    pitch_deg: Option<f64>,
+    heading_deg: Option<f64>,
+    vn_mps: Option<f64>,
+    ve_mps: Option<f64>,
+    vd_mps: Option<f64>,
+}
+
+/// Initial values before roll and pitch may come from levelling.
+#[derive(Debug, Clone, Copy)]
+pub struct Initial {
+    pub lat_deg: f64,
+    pub lon_deg: f64,
+    pub alt_m: f64,
+    pub roll_deg: Option<f64>,
+    pub pitch_deg: Option<f64>,
+    pub heading_deg: f64,
+    pub v_n: Vector3<f64>,
+}
+
+impl InitArgs {
+    /// Merge the file and the flags; position is required.
+    pub fn resolve(&self) -> anyhow::Result<Initial> {
+        let file = match &self.init {
+            Some(p) => {
+                let text = std::fs::read_to_string(p).with_context(|| format!("{}: cannot read", p.display()))?;
+                toml::from_str::<InitFile>(&text).with_context(|| format!("{}: not a valid init file", p.display()))?
+            }
+            None => InitFile::default(),
+        };
+        let need = |flag: Option<f64>, file: Option<f64>, name: &str| -> anyhow::Result<f64> {
+            match flag.or(file) {
+                Some(x) if x.is_finite() => Ok(x),
+                Some(x) => bail!("initial {name} is not finite: {x}"),
+                None => bail!("initial {name} is required (flag --{name} or `{name}_...` in --init FILE)"),
+            }
+        };
+        let opt = |flag: Option<f64>, file: Option<f64>, name: &str| -> anyhow::Result<Option<f64>> {
+            match flag.or(file) {
+                Some(x) if !x.is_finite() => bail!("initial {name} is not finite: {x}"),
+                v => Ok(v),
+            }
+        };
+        let z = |x: Option<f64>| x.unwrap_or(0.0);
+        let lat_deg = need(self.lat, file.lat_deg, "lat")?;
+        if lat_deg.abs() >= 90.0 {
+            bail!("initial latitude {lat_deg} deg is outside (-90, 90)");
+        }
+        Ok(Initial {
+            lat_deg,
+            lon_deg: need(self.lon, file.lon_deg, "lon")?,
+            alt_m: z(opt(self.alt, file.alt_m, "alt")?),
+            roll_deg: opt(self.roll, file.roll_deg, "roll")?,
+            pitch_deg: opt(self.pitch, file.pitch_deg, "pitch")?,
+            heading_deg: z(opt(self.heading, file.heading_deg, "heading")?),
+            v_n: Vector3::new(
+                z(opt(self.vn, file.vn_mps, "vn")?),
+                z(opt(self.ve, file.ve_mps, "ve")?),
+                z(opt(self.vd, file.vd_mps, "vd")?),
+            ),
+        })
+    }
+}
+
+impl Initial {
+    /// The navigation state at `time_s`, roll and pitch defaulting to zero.
+    pub fn state(&self, time_s: f64) -> NavState {
+        NavState {
+            time_s,
+            lat_rad: self.lat_deg.to_radians(),
+            lon_rad: self.lon_deg.to_radians(),
+            alt_m: self.alt_m,
+            v_n: self.v_n,
+            q_nb: quat_from_euler(
+                self.roll_deg.unwrap_or(0.0).to_radians(),
+                self.pitch_deg.unwrap_or(0.0).to_radians(),
+                self.heading_deg.to_radians(),
+            ),
+        }
+    }
+}

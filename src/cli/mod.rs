@@ -1,0 +1,31 @@
+//! Command-line interface: argument types and dispatch.
+
+mod demo;
+mod init;
+mod strapdown;
+
+use clap::{Parser, Subcommand};
+
+/// Accelerometric (gyro-free) strapdown INS: simulate, replay, compare.
+#[derive(Debug, Parser)]
+#[command(name = "abins", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run the gyro-based strapdown chain on an IMU CSV log.
+    Strapdown(strapdown::Args),
+    /// Simulate a trajectory, integrate it, print the error table (no input needed).
+    Demo(demo::Args),
+}
+
+/// Run the parsed command.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Strapdown(a) => strapdown::run(a),
+        Command::Demo(a) => demo::run(a),
+    }
+}

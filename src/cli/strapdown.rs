@@ -1,0 +1,180 @@
+//! `abins strapdown`: the gyro-based chain on a user's IMU CSV log.
+
+use super::init::InitArgs;
+use abins_attitude::{IncrementAlgorithm, RateAlgorithm};
+use abins_navigation::{EarthModel, GravityModel, ImuInput, Strapdown, level};
+use abins_replay::{ImuCsvReader, ImuForm, ImuRecord, NavCsvWriter};
+use anyhow::{Context, bail};
+use clap::ValueEnum;
+use nalgebra::Vector3;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// IMU log (CSV): `time` and gyro_*/accel_* (rates) or theta_*/dv_* (increments).
+    #[arg(long, value_name = "IMU.csv")]
+    imu: PathBuf,
+    /// Navigation output (CSV): time,lat,lon,alt,VN,VE,VD,roll,pitch,heading.
+    #[arg(long, value_name = "NAV.csv")]
+    out: PathBuf,
+    #[command(flatten)]
+    init: InitArgs,
+    #[command(flatten)]
+    chain: ChainArgs,
+    /// Level roll and pitch from the mean specific force of the first SECONDS
+    /// of the log (the IMU must be at rest then); flags --roll/--pitch win.
+    #[arg(long, value_name = "SECONDS")]
+    level: Option<f64>,
+}
+
+/// Earth model and algorithm choices shared by the commands that integrate.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ChainArgs {
+    /// Earth model: rotating WGS-84 ellipsoid, or flat non-rotating (lab data).
+    #[arg(long, value_enum, default_value_t = EarthArg::Wgs84)]
+    pub earth: EarthArg,
+    /// Normal-gravity height model (WGS-84 free-air, or the linear `1 - 2h/a` of pyins).
+    #[arg(long, value_enum, default_value_t = GravityArg::Wgs84)]
+    pub gravity: GravityArg,
+    /// Gravity for --earth flat, m/s².
+    #[arg(long, default_value_t = 9.80665, value_name = "MPS2")]
+    pub flat_gravity: f64,
+    /// Coning/sculling algorithm for increment logs.
+    #[arg(long, value_enum, default_value_t = IncrementArg::ThreeSample)]
+    pub increment_algorithm: IncrementArg,
+    /// Interpolation of rate logs within an interval.
+    #[arg(long, value_enum, default_value_t = RateArg::Quadratic)]
+    pub rate_algorithm: RateArg,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum EarthArg {
+    Wgs84,
+    Flat,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum GravityArg {
+    Wgs84,
+    LinearHeight,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum IncrementArg {
+    OneSample,
+    TwoSample,
+    ThreeSample,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum RateArg {
+    Linear,
+    Quadratic,
+}
+
+impl ChainArgs {
+    pub fn earth_model(&self) -> EarthModel {
+        match self.earth {
+            EarthArg::Wgs84 => EarthModel::Wgs84 {
+                gravity: match self.gravity {
+                    GravityArg::Wgs84 => GravityModel::Wgs84,
+                    GravityArg::LinearHeight => GravityModel::LinearHeight,
+                },
+            },
+            EarthArg::Flat => EarthModel::FlatLocal { gravity_mps2: self.flat_gravity },
+        }
+    }
+
+    pub fn input(&self, form: ImuForm) -> ImuInput {
+        match form {
+            ImuForm::Rates => ImuInput::Rates(match self.rate_algorithm {
+                RateArg::Linear => RateAlgorithm::Linear,
+                RateArg::Quadratic => RateAlgorithm::Quadratic,
+            }),
+            ImuForm::Increments => ImuInput::Increments(match self.increment_algorithm {
+                IncrementArg::OneSample => IncrementAlgorithm::OneSample,
+                IncrementArg::TwoSample => IncrementAlgorithm::TwoSample,
+                IncrementArg::ThreeSample => IncrementAlgorithm::ThreeSample,
+            }),
+        }
+    }
+}
+
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let mut initial = a.init.resolve()?;
+    if let Some(seconds) = a.level
+        && (initial.roll_deg.is_none() || initial.pitch_deg.is_none())
+    {
+        let f_b = mean_specific_force(&a.imu, seconds)?;
+        let (roll, pitch) = level(&f_b).with_context(|| format!("{}: cannot level", a.imu.display()))?;
+        initial.roll_deg.get_or_insert(roll.to_degrees());
+        initial.pitch_deg.get_or_insert(pitch.to_degrees());
+        eprintln!(
+            "levelled from the first {seconds} s: roll {:.4} deg, pitch {:.4} deg",
+            roll.to_degrees(),
+            pitch.to_degrees()
+        );
+    }
+
+    let mut reader = ImuCsvReader::open(&a.imu)?;
+    let Some(first) = reader.next_record()? else {
+        bail!("{}: no data rows", a.imu.display());
+    };
+    let state0 = initial.state(first.time_s());
+    let mut ins = Strapdown::try_new(state0, a.chain.earth_model(), a.chain.input(reader.form()))
+        .with_context(|| format!("{}: bad initial state", a.imu.display()))?;
+    let mut out = NavCsvWriter::create(&a.out)?;
+    let mut record = Some(first);
+    let mut line = 2u64;
+    while let Some(r) = record {
+        let s = match r {
+            ImuRecord::Rate(s) => ins.push_rate(&s),
+            ImuRecord::Increment(s) => ins.push_increment(&s),
+        }
+        .with_context(|| format!("{}: line {line}", a.imu.display()))?;
+        out.write(s)?;
+        record = reader.next_record()?;
+        line += 1;
+    }
+    let rows = out.rows();
+    out.finish()?;
+    eprintln!("wrote {} ({rows} rows)", a.out.display());
+    Ok(())
+}
+
+/// Mean specific force over the first `seconds` of a log, m/s².
+fn mean_specific_force(path: &Path, seconds: f64) -> anyhow::Result<Vector3<f64>> {
+    if !(seconds > 0.0 && seconds.is_finite()) {
+        bail!("--level needs a positive number of seconds, got {seconds}");
+    }
+    let mut reader = ImuCsvReader::open(path)?;
+    let mut sum = Vector3::zeros();
+    let mut weight = 0.0;
+    let mut t0 = None;
+    let mut previous = None;
+    while let Some(r) = reader.next_record()? {
+        let t = r.time_s();
+        let start = *t0.get_or_insert(t);
+        if t - start > seconds {
+            break;
+        }
+        match r {
+            ImuRecord::Rate(s) => {
+                sum += s.f_b;
+                weight += 1.0;
+            }
+            // The first increment covers an unknown interval: skip it.
+            ImuRecord::Increment(s) => {
+                if previous.is_some() {
+                    sum += s.dv_b;
+                    weight += t - previous.unwrap_or(t);
+                }
+            }
+        }
+        previous = Some(t);
+    }
+    if weight <= 0.0 {
+        bail!("{}: no samples in the first {seconds} s to level from", path.display());
+    }
+    Ok(sum / weight)
+}
