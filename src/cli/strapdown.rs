@@ -59,6 +59,8 @@ pub enum GravityArg {
     LinearHeight,
 }
 
+// The CLI spells the algorithms as the literature does.
+#[allow(clippy::enum_variant_names)]
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum IncrementArg {
     OneSample,
@@ -81,7 +83,9 @@ impl ChainArgs {
                     GravityArg::LinearHeight => GravityModel::LinearHeight,
                 },
             },
-            EarthArg::Flat => EarthModel::FlatLocal { gravity_mps2: self.flat_gravity },
+            EarthArg::Flat => EarthModel::FlatLocal {
+                gravity_mps2: self.flat_gravity,
+            },
         }
     }
 
@@ -106,7 +110,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         && (initial.roll_deg.is_none() || initial.pitch_deg.is_none())
     {
         let f_b = mean_specific_force(&a.imu, seconds)?;
-        let (roll, pitch) = level(&f_b).with_context(|| format!("{}: cannot level", a.imu.display()))?;
+        let (roll, pitch) =
+            level(&f_b).with_context(|| format!("{}: cannot level", a.imu.display()))?;
         initial.roll_deg.get_or_insert(roll.to_degrees());
         initial.pitch_deg.get_or_insert(pitch.to_degrees());
         eprintln!(
@@ -174,7 +179,10 @@ fn mean_specific_force(path: &Path, seconds: f64) -> anyhow::Result<Vector3<f64>
         previous = Some(t);
     }
     if weight <= 0.0 {
-        bail!("{}: no samples in the first {seconds} s to level from", path.display());
+        bail!(
+            "{}: no samples in the first {seconds} s to level from",
+            path.display()
+        );
     }
     Ok(sum / weight)
 }

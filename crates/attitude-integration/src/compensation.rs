@@ -10,8 +10,7 @@
 //!
 //! * increments: the polynomial's integrals over the last `d + 1` intervals
 //!   equal the measured increments (two intervals give the classical
-//!   two-sample coning and sculling algorithms exactly; three give their
-//!   quadratic extension);
+//!   two-sample coning and sculling algorithms exactly);
 //! * rates: the polynomial passes through the last `d + 1` rate samples
 //!   (linear = the trapezoid model of most strapdown codes, quadratic =
 //!   third-order accurate, still causal: no sample after `t_k` is used).
@@ -26,12 +25,27 @@
 //!   sculling terms, `υ(t) = ∫ f`), the integral being
 //!   `½ Σ_{i≠j} (Â_i × F̂_j) (1/(i+1) − 1/(j+1)) / (i+j+2)`.
 //!
+//! The three-interval increment algorithm is not the quadratic fit (whose
+//! coning error for sinusoidal coning, `19 λ⁵/720`, is worse than the
+//! two-sample's `λ⁵/60`, `λ = Ω Δt`): it is the sliding-window form
+//! `φ = Δθ_k + c₁ Δθ_{k−1} × Δθ_k + c₂ Δθ_{k−2} × Δθ_k` with `c₁ = 7/60`,
+//! `c₂ = −1/60`, the unique coefficients that are exact for a linearly
+//! varying rate *and* cancel the `λ⁵` coning error (derivation in
+//! `tests/coning.rs`); sculling uses the same coefficients (the
+//! coning/sculling duality). It needs evenly spaced samples (within 1e-3
+//! relative); otherwise that step falls back to the two-sample fit, which
+//! is exact for any spacing.
+//!
 //! The third-order Bortz term `(1/12) ∫ α × (α × ω)` is omitted: it vanishes
 //! for rotation about a fixed axis and is of order `|Δθ|³` otherwise.
 
 use crate::error::AttitudeError;
 use crate::imu::{BodyIncrement, IncrementSample, RateSample};
 use nalgebra::Vector3;
+
+/// Coefficients of the three-interval algorithm (module documentation).
+const C1: f64 = 7.0 / 60.0;
+const C2: f64 = -1.0 / 60.0;
 
 /// How many increments the coning/sculling model spans (increment input).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -42,7 +56,8 @@ pub enum IncrementAlgorithm {
     /// Linear model over the last two intervals: the classical two-sample
     /// algorithm, `φ = Δθ_k + Δθ_{k−1} × Δθ_k / 12`.
     TwoSample,
-    /// Quadratic model over the last three intervals.
+    /// Three intervals, coning-optimised (see the module documentation):
+    /// exact for a linear rate, coning error of order `λ⁷` instead of `λ⁵`.
     #[default]
     ThreeSample,
 }
@@ -93,7 +108,10 @@ impl IncrementCompensator {
 
     /// Feed the next sample; returns the compensated interval that ends at
     /// `sample.time_s`, or `None` for the very first sample.
-    pub fn push(&mut self, sample: &IncrementSample) -> Result<Option<BodyIncrement>, AttitudeError> {
+    pub fn push(
+        &mut self,
+        sample: &IncrementSample,
+    ) -> Result<Option<BodyIncrement>, AttitudeError> {
         check_finite(&sample.dtheta_b, "dtheta_b", sample.time_s)?;
         check_finite(&sample.dv_b, "dv_b", sample.time_s)?;
         let Some(t0) = self.last_time_s else {
@@ -108,31 +126,59 @@ impl IncrementCompensator {
             IncrementAlgorithm::ThreeSample => 2,
         };
         let degree = wanted.min(self.history_len);
-        // Interval bounds in units of the current interval, u = (t − t0)/h.
-        let mut bounds = [(0.0, 1.0); 3];
-        let mut dtheta = [sample.dtheta_b, Vector3::zeros(), Vector3::zeros()];
-        let mut dv = [sample.dv_b, Vector3::zeros(), Vector3::zeros()];
-        let mut end = 0.0;
-        for j in 0..degree {
-            let k = &self.history[j];
-            let start = (k.time_s - t0) / h;
-            bounds[j + 1] = (start, end);
-            end = start;
-            dtheta[j + 1] = k.omega;
-            dv[j + 1] = k.f;
-        }
-        let row = |j: usize| {
-            let (p, q): (f64, f64) = bounds[j];
-            [q - p, (q * q - p * p) / 2.0, (q * q * q - p * p * p) / 3.0]
+        let out = if degree == 2 && self.evenly_spaced(t0, h) {
+            // Sliding three-interval coning/sculling (module documentation).
+            let (d0, v0) = (sample.dtheta_b, sample.dv_b);
+            let (d1, v1) = (self.history[0].omega, self.history[0].f);
+            let (d2, v2) = (self.history[1].omega, self.history[1].f);
+            let coning = d1.cross(&d0) * C1 + d2.cross(&d0) * C2;
+            let sculling =
+                (d1.cross(&v0) + v1.cross(&d0)) * C1 + (d2.cross(&v0) + v2.cross(&d0)) * C2;
+            BodyIncrement {
+                t_start_s: t0,
+                dt_s: h,
+                phi_b: d0 + coning,
+                dv_sf_b: v0 + d0.cross(&v0) * 0.5 + sculling,
+                dtheta_b: d0,
+                dv_b: v0,
+            }
+        } else {
+            // Polynomial of degree <= 1 matching the last increments' integrals.
+            let degree = degree.min(1);
+            let mut bounds = [(0.0, 1.0); 3];
+            let mut dtheta = [sample.dtheta_b, Vector3::zeros(), Vector3::zeros()];
+            let mut dv = [sample.dv_b, Vector3::zeros(), Vector3::zeros()];
+            if degree == 1 {
+                let k = &self.history[0];
+                bounds[1] = ((k.time_s - t0) / h, 0.0);
+                dtheta[1] = k.omega;
+                dv[1] = k.f;
+            }
+            let row = |j: usize| {
+                let (p, q): (f64, f64) = bounds[j];
+                [q - p, (q * q - p * p) / 2.0, (q * q * q - p * p * p) / 3.0]
+            };
+            let (a, f) = fit(degree, row, &dtheta, &dv);
+            finish(t0, h, sample.dtheta_b, sample.dv_b, &a, &f, degree)
         };
-        let (a, f) = fit(degree, row, &dtheta, &dv);
-        let out = finish(t0, h, sample.dtheta_b, sample.dv_b, &a, &f, degree);
 
         self.history[1] = self.history[0];
-        self.history[0] = Knot { time_s: t0, omega: sample.dtheta_b, f: sample.dv_b };
+        self.history[0] = Knot {
+            time_s: t0,
+            omega: sample.dtheta_b,
+            f: sample.dv_b,
+        };
         self.history_len = (self.history_len + 1).min(2);
         self.last_time_s = Some(sample.time_s);
         Ok(Some(out))
+    }
+
+    /// Whether the two previous intervals have the current length `h`
+    /// (within 1e-3 relative), as the three-interval coefficients assume.
+    fn evenly_spaced(&self, t0: f64, h: f64) -> bool {
+        let h1 = t0 - self.history[0].time_s;
+        let h2 = self.history[0].time_s - self.history[1].time_s;
+        (h1 - h).abs() <= 1e-3 * h && (h2 - h).abs() <= 1e-3 * h
     }
 
     /// Forget the history (for example after a data gap); the next sample
@@ -156,7 +202,11 @@ pub struct RateCompensator {
 impl RateCompensator {
     /// A compensator using `algorithm`.
     pub fn new(algorithm: RateAlgorithm) -> Self {
-        RateCompensator { algorithm, history: [Knot::default(); 2], history_len: 0 }
+        RateCompensator {
+            algorithm,
+            history: [Knot::default(); 2],
+            history_len: 0,
+        }
     }
 
     /// Feed the next sample; returns the compensated interval from the
@@ -166,7 +216,11 @@ impl RateCompensator {
         check_finite(&sample.f_b, "f_b", sample.time_s)?;
         let previous = (self.history_len > 0).then(|| self.history[0].time_s);
         let h = check_time(previous, sample.time_s)?;
-        let knot = Knot { time_s: sample.time_s, omega: sample.omega_ib_b, f: sample.f_b };
+        let knot = Knot {
+            time_s: sample.time_s,
+            omega: sample.omega_ib_b,
+            f: sample.f_b,
+        };
         if self.history_len == 0 {
             self.history[0] = knot;
             self.history_len = 1;
@@ -232,13 +286,27 @@ fn fit(
             ]
         }
         _ => {
-            let c = |r0: usize, r1: usize, c0: usize, c1: usize| m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0];
+            let c = |r0: usize, r1: usize, c0: usize, c1: usize| {
+                m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0]
+            };
             let det = m[0][0] * c(1, 2, 1, 2) - m[0][1] * c(1, 2, 0, 2) + m[0][2] * c(1, 2, 0, 1);
             // inv[i][j] = cofactor(j, i) / det.
             [
-                [c(1, 2, 1, 2) / det, -c(0, 2, 1, 2) / det, c(0, 1, 1, 2) / det],
-                [-c(1, 2, 0, 2) / det, c(0, 2, 0, 2) / det, -c(0, 1, 0, 2) / det],
-                [c(1, 2, 0, 1) / det, -c(0, 2, 0, 1) / det, c(0, 1, 0, 1) / det],
+                [
+                    c(1, 2, 1, 2) / det,
+                    -c(0, 2, 1, 2) / det,
+                    c(0, 1, 1, 2) / det,
+                ],
+                [
+                    -c(1, 2, 0, 2) / det,
+                    c(0, 2, 0, 2) / det,
+                    -c(0, 1, 0, 2) / det,
+                ],
+                [
+                    c(1, 2, 0, 1) / det,
+                    -c(0, 2, 0, 1) / det,
+                    c(0, 1, 0, 1) / det,
+                ],
             ]
         }
     };
@@ -291,9 +359,16 @@ fn finish(
     }
 }
 
-fn check_finite(v: &Vector3<f64>, quantity: &'static str, time_s: f64) -> Result<(), AttitudeError> {
+fn check_finite(
+    v: &Vector3<f64>,
+    quantity: &'static str,
+    time_s: f64,
+) -> Result<(), AttitudeError> {
     if !time_s.is_finite() {
-        return Err(AttitudeError::NonFinite { quantity: "time_s", time_s });
+        return Err(AttitudeError::NonFinite {
+            quantity: "time_s",
+            time_s,
+        });
     }
     if v.iter().all(|x| x.is_finite()) {
         Ok(())
@@ -306,7 +381,10 @@ fn check_finite(v: &Vector3<f64>, quantity: &'static str, time_s: f64) -> Result
 fn check_time(previous: Option<f64>, time_s: f64) -> Result<f64, AttitudeError> {
     let previous_s = previous.unwrap_or(f64::NEG_INFINITY);
     if !time_s.is_finite() {
-        return Err(AttitudeError::NonFinite { quantity: "time_s", time_s });
+        return Err(AttitudeError::NonFinite {
+            quantity: "time_s",
+            time_s,
+        });
     }
     let h = time_s - previous_s;
     if previous.is_some() && !(h > 0.0) {
@@ -321,7 +399,11 @@ mod tests {
     use approx::assert_relative_eq;
 
     fn inc(t: f64, dtheta: [f64; 3], dv: [f64; 3]) -> IncrementSample {
-        IncrementSample { time_s: t, dtheta_b: Vector3::from(dtheta), dv_b: Vector3::from(dv) }
+        IncrementSample {
+            time_s: t,
+            dtheta_b: Vector3::from(dtheta),
+            dv_b: Vector3::from(dv),
+        }
     }
 
     #[test]
@@ -353,10 +435,19 @@ mod tests {
         let mut c = RateCompensator::new(RateAlgorithm::Quadratic);
         // Uneven spacing on purpose.
         for t in [t0 - 0.07, t0] {
-            c.push(&RateSample { time_s: t, omega_ib_b: omega(t), f_b: Vector3::zeros() }).unwrap();
+            c.push(&RateSample {
+                time_s: t,
+                omega_ib_b: omega(t),
+                f_b: Vector3::zeros(),
+            })
+            .unwrap();
         }
         let out = c
-            .push(&RateSample { time_s: t0 + h, omega_ib_b: omega(t0 + h), f_b: Vector3::zeros() })
+            .push(&RateSample {
+                time_s: t0 + h,
+                omega_ib_b: omega(t0 + h),
+                f_b: Vector3::zeros(),
+            })
             .unwrap()
             .unwrap();
         // Closed form about t0: ω(t0+τ) = b0 + b1 τ + b2 τ².
@@ -364,7 +455,9 @@ mod tests {
         let b1 = a1 + a2 * (2.0 * t0);
         let b2 = a2;
         let dtheta = b0 * h + b1 * (h * h / 2.0) + b2 * (h * h * h / 3.0);
-        let coning = (b0.cross(&b1) * h.powi(3) / 12.0) + b0.cross(&b2) * h.powi(4) / 12.0 + b1.cross(&b2) * h.powi(5) / 60.0;
+        let coning = (b0.cross(&b1) * h.powi(3) / 12.0)
+            + b0.cross(&b2) * h.powi(4) / 12.0
+            + b1.cross(&b2) * h.powi(5) / 60.0;
         assert_relative_eq!(out.dtheta_b, dtheta, epsilon = 1e-15);
         assert_relative_eq!(out.phi_b - out.dtheta_b, coning, epsilon = 1e-15);
     }
@@ -379,12 +472,21 @@ mod tests {
         ));
         assert!(matches!(
             c.push(&inc(2.0, [f64::NAN, 0.0, 0.0], [0.0; 3])),
-            Err(AttitudeError::NonFinite { quantity: "dtheta_b", .. })
+            Err(AttitudeError::NonFinite {
+                quantity: "dtheta_b",
+                ..
+            })
         ));
         let mut r = RateCompensator::new(RateAlgorithm::Linear);
         assert!(matches!(
-            r.push(&RateSample { time_s: f64::INFINITY, ..Default::default() }),
-            Err(AttitudeError::NonFinite { quantity: "time_s", .. })
+            r.push(&RateSample {
+                time_s: f64::INFINITY,
+                ..Default::default()
+            }),
+            Err(AttitudeError::NonFinite {
+                quantity: "time_s",
+                ..
+            })
         ));
     }
 }

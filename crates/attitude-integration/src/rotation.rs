@@ -29,7 +29,11 @@ pub fn quat_from_rotation_vector(phi: &Vector3<f64>) -> UnitQuaternion<f64> {
 /// [`quat_from_rotation_vector`]), angle in `[0, π]`.
 pub fn rotation_vector_from_quat(q: &UnitQuaternion<f64>) -> Vector3<f64> {
     // Choose the hemisphere with w >= 0 so the angle is at most π.
-    let (w, v) = if q.w < 0.0 { (-q.w, -q.imag()) } else { (q.w, q.imag()) };
+    let (w, v) = if q.w < 0.0 {
+        (-q.w, -q.imag())
+    } else {
+        (q.w, q.imag())
+    };
     let s = v.norm();
     if s < 1e-8 {
         // 2 atan2(s, w) / s -> 2/w (1 - s²/(3w²)) for small s.
@@ -58,7 +62,8 @@ mod tests {
         let axis = Vector3::new(0.3, -0.5, 0.8).normalize();
         for angle in [0.0, 1e-12, 1e-6, 0.9e-2, 1.1e-2, 0.3, 2.0, 3.1] {
             let q = quat_from_rotation_vector(&(axis * angle));
-            let reference = UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle);
+            let reference =
+                UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle);
             assert_relative_eq!(q.coords, reference.coords, epsilon = 2e-16);
             assert_relative_eq!(q.norm(), 1.0, epsilon = 2e-16);
             assert_relative_eq!(rotation_vector_from_quat(&q), axis * angle, epsilon = 1e-15);

@@ -25,7 +25,8 @@ pub const GAMMA_EQUATOR_MPS2: f64 = 9.780_325_335_9;
 pub const GAMMA_POLE_MPS2: f64 = 9.832_184_937_8;
 
 /// Somigliana's constant `k = (b γ_p − a γ_e) / (a γ_e)`.
-const SOMIGLIANA_K: f64 = (B_M * GAMMA_POLE_MPS2 - A_M * GAMMA_EQUATOR_MPS2) / (A_M * GAMMA_EQUATOR_MPS2);
+const SOMIGLIANA_K: f64 =
+    (B_M * GAMMA_POLE_MPS2 - A_M * GAMMA_EQUATOR_MPS2) / (A_M * GAMMA_EQUATOR_MPS2);
 /// `m = ω² a² b / GM`, the ratio of centrifugal to gravitational force on the equator.
 const M_RATIO: f64 = OMEGA_IE_RADPS * OMEGA_IE_RADPS * A_M * A_M * B_M / GM_M3PS2;
 
@@ -34,8 +35,7 @@ const M_RATIO: f64 = OMEGA_IE_RADPS * OMEGA_IE_RADPS * A_M * A_M * B_M / GM_M3PS
 /// Both start from Somigliana's closed formula on the ellipsoid surface,
 /// `γ₀(L) = γ_e (1 + k sin²L) / √(1 − e² sin²L)`; they differ in the
 /// free-air correction.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-#[derive(serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum GravityModel {
     /// WGS-84 second-order free-air correction (TR8350.2 eq. 4-3, Groves
@@ -95,7 +95,11 @@ impl Radii {
 
 /// Earth rotation rate `ω_ie^n` resolved in NED at latitude `lat_rad`, rad/s.
 pub fn earth_rate_n(lat_rad: f64) -> Vector3<f64> {
-    Vector3::new(OMEGA_IE_RADPS * lat_rad.cos(), 0.0, -OMEGA_IE_RADPS * lat_rad.sin())
+    Vector3::new(
+        OMEGA_IE_RADPS * lat_rad.cos(),
+        0.0,
+        -OMEGA_IE_RADPS * lat_rad.sin(),
+    )
 }
 
 /// Transport rate `ω_en^n` (rotation of NED relative to the Earth caused by
@@ -138,9 +142,17 @@ mod tests {
     #[test]
     fn val_normal_gravity_on_the_ellipsoid() {
         for model in [GravityModel::Wgs84, GravityModel::LinearHeight] {
-            assert_relative_eq!(model.gravity_mps2(0.0, 0.0), GAMMA_EQUATOR_MPS2, epsilon = 1e-12);
+            assert_relative_eq!(
+                model.gravity_mps2(0.0, 0.0),
+                GAMMA_EQUATOR_MPS2,
+                epsilon = 1e-12
+            );
             let pole = std::f64::consts::FRAC_PI_2;
-            assert_relative_eq!(model.gravity_mps2(pole, 0.0), GAMMA_POLE_MPS2, epsilon = 1e-12);
+            assert_relative_eq!(
+                model.gravity_mps2(pole, 0.0),
+                GAMMA_POLE_MPS2,
+                epsilon = 1e-12
+            );
         }
         // Free-air gradient near the surface, about -3.086e-6 s^-2 at 45 deg.
         let lat = 45f64.to_radians();

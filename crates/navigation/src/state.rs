@@ -28,7 +28,16 @@ impl NavState {
     /// Check that every field is finite and the latitude usable.
     pub fn validate(&self) -> Result<(), NavError> {
         let t = self.time_s;
-        let finite = |x: f64, quantity| if x.is_finite() { Ok(()) } else { Err(NavError::NonFinite { quantity, time_s: t }) };
+        let finite = |x: f64, quantity| {
+            if x.is_finite() {
+                Ok(())
+            } else {
+                Err(NavError::NonFinite {
+                    quantity,
+                    time_s: t,
+                })
+            }
+        };
         finite(t, "time_s")?;
         finite(self.lat_rad, "lat_rad")?;
         finite(self.lon_rad, "lon_rad")?;
@@ -56,7 +65,10 @@ impl NavState {
 pub fn level(mean_f_b: &Vector3<f64>) -> Result<(f64, f64), NavError> {
     let n = mean_f_b.norm();
     if !n.is_finite() || n < 1.0 {
-        return Err(NavError::InvalidParameter { what: "mean specific force for levelling, m/s²", value: n });
+        return Err(NavError::InvalidParameter {
+            what: "mean specific force for levelling, m/s²",
+            value: n,
+        });
     }
     let roll = (-mean_f_b.y).atan2(-mean_f_b.z);
     let pitch = mean_f_b.x.atan2(mean_f_b.y.hypot(mean_f_b.z));

@@ -3,7 +3,10 @@
 use crate::error::NavError;
 use crate::mechanization::{EarthModel, Mechanization};
 use crate::state::NavState;
-use abins_attitude::{IncrementAlgorithm, IncrementCompensator, IncrementSample, RateAlgorithm, RateCompensator, RateSample};
+use abins_attitude::{
+    IncrementAlgorithm, IncrementCompensator, IncrementSample, RateAlgorithm, RateCompensator,
+    RateSample,
+};
 
 /// Which kind of IMU samples the chain takes, and the algorithm for them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -62,12 +65,20 @@ pub struct Strapdown {
 
 impl Strapdown {
     /// Build the chain from an initial state.
-    pub fn try_new(initial: NavState, earth: EarthModel, input: ImuInput) -> Result<Self, NavError> {
+    pub fn try_new(
+        initial: NavState,
+        earth: EarthModel,
+        input: ImuInput,
+    ) -> Result<Self, NavError> {
         let compensator = match input {
             ImuInput::Rates(a) => Compensator::Rates(RateCompensator::new(a)),
             ImuInput::Increments(a) => Compensator::Increments(IncrementCompensator::new(a)),
         };
-        Ok(Strapdown { mech: Mechanization::try_new(initial, earth)?, compensator, started: false })
+        Ok(Strapdown {
+            mech: Mechanization::try_new(initial, earth)?,
+            compensator,
+            started: false,
+        })
     }
 
     /// The current navigation state.
@@ -84,7 +95,10 @@ impl Strapdown {
         if !self.started {
             let state_s = self.mech.state().time_s;
             if (time_s - state_s).abs() > 1e-9 * state_s.abs().max(1.0) {
-                return Err(NavError::TimeMismatch { state_s, start_s: time_s });
+                return Err(NavError::TimeMismatch {
+                    state_s,
+                    start_s: time_s,
+                });
             }
             self.started = true;
         }
@@ -95,7 +109,10 @@ impl Strapdown {
     pub fn push_rate(&mut self, sample: &RateSample) -> Result<&NavState, NavError> {
         self.check_first(sample.time_s)?;
         let Compensator::Rates(c) = &mut self.compensator else {
-            return Err(abins_attitude::AttitudeError::WrongInput { expected: "increment samples" }.into());
+            return Err(abins_attitude::AttitudeError::WrongInput {
+                expected: "increment samples",
+            }
+            .into());
         };
         match c.push(sample)? {
             Some(inc) => self.mech.step(&inc),
@@ -107,7 +124,10 @@ impl Strapdown {
     pub fn push_increment(&mut self, sample: &IncrementSample) -> Result<&NavState, NavError> {
         self.check_first(sample.time_s)?;
         let Compensator::Increments(c) = &mut self.compensator else {
-            return Err(abins_attitude::AttitudeError::WrongInput { expected: "rate samples" }.into());
+            return Err(abins_attitude::AttitudeError::WrongInput {
+                expected: "rate samples",
+            }
+            .into());
         };
         match c.push(sample)? {
             Some(inc) => self.mech.step(&inc),
