@@ -21,9 +21,12 @@
 //!
 //! * `φ = Δθ + ½ ∫ α × ω dt`, with `α(t) = ∫_{t_{k−1}}^t ω`; for the
 //!   polynomial model `½ ∫ α × ω = ½ Σ_{i<j} (Â_i × Â_j) (1/(i+1) − 1/(j+1)) / (i+j+2)`;
-//! * `Δv_sf = Δv + ½ Δθ × Δv + ½ ∫ (α × f + υ × ω) dt` (Savage's rotation and
+//! * `Δv_sf = K(Δθ) Δv + ½ ∫ (α × f + υ × ω) dt` (Savage's rotation and
 //!   sculling terms, `υ(t) = ∫ f`), the integral being
-//!   `½ Σ_{i≠j} (Â_i × F̂_j) (1/(i+1) − 1/(j+1)) / (i+j+2)`.
+//!   `½ Σ_{i≠j} (Â_i × F̂_j) (1/(i+1) − 1/(j+1)) / (i+j+2)`; the rotation
+//!   term `K(Δθ) Δv = Δv + ½ Δθ × Δv + ⅙ Δθ × (Δθ × Δv) + …` is summed to
+//!   all orders ([`crate::rotation::rotation_mean`]): exact for a constant
+//!   rate and specific force, which matters for spinning bodies.
 //!
 //! The three-interval increment algorithm is not the quadratic fit (whose
 //! coning error for sinusoidal coning, `19 λ⁵/720`, is worse than the
@@ -31,16 +34,20 @@
 //! `φ = Δθ_k + c₁ Δθ_{k−1} × Δθ_k + c₂ Δθ_{k−2} × Δθ_k` with `c₁ = 7/60`,
 //! `c₂ = −1/60`, the unique coefficients that are exact for a linearly
 //! varying rate *and* cancel the `λ⁵` coning error (derivation in
-//! `tests/coning.rs`); sculling uses the same coefficients (the
-//! coning/sculling duality). It needs evenly spaced samples (within 1e-3
-//! relative); otherwise that step falls back to the two-sample fit, which
-//! is exact for any spacing.
+//! `tests/coning.rs`). Sculling stays two-sample: on a spinning body, where
+//! the body-frame specific force turns at the spin rate, the same
+//! coefficients applied to sculling were four times less accurate than the
+//! two-sample terms (measured on the `spinning-projectile` truth). The
+//! three-interval coning needs evenly spaced samples (within 1e-3
+//! relative); otherwise that step falls back to the two-sample terms,
+//! which are exact for a linear rate at any spacing.
 //!
 //! The third-order Bortz term `(1/12) ∫ α × (α × ω)` is omitted: it vanishes
 //! for rotation about a fixed axis and is of order `|Δθ|³` otherwise.
 
 use crate::error::AttitudeError;
 use crate::imu::{BodyIncrement, IncrementSample, RateSample};
+use crate::rotation::rotation_mean;
 use nalgebra::Vector3;
 
 /// Coefficients of the three-interval algorithm (module documentation).
@@ -57,7 +64,8 @@ pub enum IncrementAlgorithm {
     /// algorithm, `φ = Δθ_k + Δθ_{k−1} × Δθ_k / 12`.
     TwoSample,
     /// Three intervals, coning-optimised (see the module documentation):
-    /// exact for a linear rate, coning error of order `λ⁷` instead of `λ⁵`.
+    /// exact for a linear rate, coning error of order `λ⁷` instead of `λ⁵`;
+    /// two-sample sculling.
     #[default]
     ThreeSample,
 }
@@ -126,40 +134,31 @@ impl IncrementCompensator {
             IncrementAlgorithm::ThreeSample => 2,
         };
         let degree = wanted.min(self.history_len);
-        let out = if degree == 2 && self.evenly_spaced(t0, h) {
-            // Sliding three-interval coning/sculling (module documentation).
-            let (d0, v0) = (sample.dtheta_b, sample.dv_b);
+        let (d0, v0) = (sample.dtheta_b, sample.dv_b);
+        let mut phi = d0;
+        let mut sculling = Vector3::zeros();
+        if degree >= 1 {
+            // Linear ω and f matching the integrals over the previous interval
+            // (length r h) and this one: the two-sample terms for any spacing,
+            // with weight 1/(6 r (1 + r)) (1/12 when evenly spaced).
             let (d1, v1) = (self.history[0].omega, self.history[0].f);
-            let (d2, v2) = (self.history[1].omega, self.history[1].f);
-            let coning = d1.cross(&d0) * C1 + d2.cross(&d0) * C2;
-            let sculling =
-                (d1.cross(&v0) + v1.cross(&d0)) * C1 + (d2.cross(&v0) + v2.cross(&d0)) * C2;
-            BodyIncrement {
-                t_start_s: t0,
-                dt_s: h,
-                phi_b: d0 + coning,
-                dv_sf_b: v0 + d0.cross(&v0) * 0.5 + sculling,
-                dtheta_b: d0,
-                dv_b: v0,
+            let r = (t0 - self.history[0].time_s) / h;
+            let w = 1.0 / (6.0 * r * (1.0 + r));
+            phi += d1.cross(&d0) * w;
+            sculling = (d1.cross(&v0) + v1.cross(&d0)) * w;
+            if degree == 2 && self.evenly_spaced(t0, h) {
+                // Sliding three-interval coning (module documentation).
+                let d2 = self.history[1].omega;
+                phi = d0 + d1.cross(&d0) * C1 + d2.cross(&d0) * C2;
             }
-        } else {
-            // Polynomial of degree <= 1 matching the last increments' integrals.
-            let degree = degree.min(1);
-            let mut bounds = [(0.0, 1.0); 3];
-            let mut dtheta = [sample.dtheta_b, Vector3::zeros(), Vector3::zeros()];
-            let mut dv = [sample.dv_b, Vector3::zeros(), Vector3::zeros()];
-            if degree == 1 {
-                let k = &self.history[0];
-                bounds[1] = ((k.time_s - t0) / h, 0.0);
-                dtheta[1] = k.omega;
-                dv[1] = k.f;
-            }
-            let row = |j: usize| {
-                let (p, q): (f64, f64) = bounds[j];
-                [q - p, (q * q - p * p) / 2.0, (q * q * q - p * p * p) / 3.0]
-            };
-            let (a, f) = fit(degree, row, &dtheta, &dv);
-            finish(t0, h, sample.dtheta_b, sample.dv_b, &a, &f, degree)
+        }
+        let out = BodyIncrement {
+            t_start_s: t0,
+            dt_s: h,
+            phi_b: phi,
+            dv_sf_b: rotation_mean(&d0, &v0) + sculling,
+            dtheta_b: d0,
+            dv_b: v0,
         };
 
         self.history[1] = self.history[0];
@@ -353,7 +352,7 @@ fn finish(
         t_start_s,
         dt_s,
         phi_b: dtheta + coning * 0.5,
-        dv_sf_b: dv + dtheta.cross(&dv) * 0.5 + sculling * 0.5,
+        dv_sf_b: rotation_mean(&dtheta, &dv) + sculling * 0.5,
         dtheta_b: dtheta,
         dv_b: dv,
     }
@@ -418,8 +417,14 @@ mod tests {
         let out = c.push(&s2).unwrap().unwrap();
         let (t1, t2, v1, v2) = (s1.dtheta_b, s2.dtheta_b, s1.dv_b, s2.dv_b);
         assert_relative_eq!(out.phi_b, t2 + t1.cross(&t2) / 12.0, epsilon = 1e-18);
-        let dv = v2 + t2.cross(&v2) / 2.0 + (t1.cross(&v2) + v1.cross(&t2)) / 12.0;
-        assert_relative_eq!(out.dv_sf_b, dv, epsilon = 1e-16);
+        // Savage's rotation term ½ Δθ × Δv is the first term of K(Δθ) Δv,
+        // which is summed to all orders: (1 − cos x)/x² and (x − sin x)/x³.
+        let x = t2.norm();
+        let (a, b) = ((1.0 - x.cos()) / (x * x), (x - x.sin()) / x.powi(3));
+        let rotation = v2 + t2.cross(&v2) * a + t2.cross(&t2.cross(&v2)) * b;
+        let dv = rotation + (t1.cross(&v2) + v1.cross(&t2)) / 12.0;
+        // The closed forms lose ~1e-16/x² to cancellation: 4e-12 relative here.
+        assert_relative_eq!(out.dv_sf_b, dv, epsilon = 1e-12);
         assert_eq!(out.dt_s, 0.01);
     }
 

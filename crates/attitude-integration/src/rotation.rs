@@ -25,6 +25,32 @@ pub fn quat_from_rotation_vector(phi: &Vector3<f64>) -> UnitQuaternion<f64> {
     UnitQuaternion::new_unchecked(Quaternion::new(w, k * phi.x, k * phi.y, k * phi.z))
 }
 
+/// `K(θ) v = ∫₀¹ exp(u [θ×]) v du = v + a θ × v + b θ × (θ × v)` with
+/// `a = (1 − cos|θ|)/|θ|²`, `b = (|θ| − sin|θ|)/|θ|³`: the mean of `v` seen
+/// from a frame turning uniformly through `θ`. It turns a velocity
+/// increment measured in a uniformly rotating frame into the start frame
+/// exactly (to all orders in `|θ|`, where the usual `Δv + ½ Δθ × Δv` stops
+/// at the first; the difference matters at spin rates where `|θ|` per
+/// sample reaches tenths of a radian).
+#[inline]
+pub fn rotation_mean(theta: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+    let x2 = theta.norm_squared();
+    let (a, b) = if x2 < SERIES_ANGLE_RAD * SERIES_ANGLE_RAD {
+        // Omitted terms x⁶/40320 and x⁶/362880: below 3e-17 here.
+        let x4 = x2 * x2;
+        (
+            0.5 - x2 / 24.0 + x4 / 720.0,
+            1.0 / 6.0 - x2 / 120.0 + x4 / 5040.0,
+        )
+    } else {
+        let x = x2.sqrt();
+        let (s, c) = x.sin_cos();
+        ((1.0 - c) / x2, (x - s) / (x2 * x))
+    };
+    let tv = theta.cross(v);
+    v + tv * a + theta.cross(&tv) * b
+}
+
 /// Rotation vector of a unit quaternion (the inverse of
 /// [`quat_from_rotation_vector`]), angle in `[0, π]`.
 pub fn rotation_vector_from_quat(q: &UnitQuaternion<f64>) -> Vector3<f64> {
@@ -67,6 +93,29 @@ mod tests {
             assert_relative_eq!(q.coords, reference.coords, epsilon = 2e-16);
             assert_relative_eq!(q.norm(), 1.0, epsilon = 2e-16);
             assert_relative_eq!(rotation_vector_from_quat(&q), axis * angle, epsilon = 1e-15);
+        }
+    }
+
+    #[test]
+    fn val_rotation_mean_is_the_average_of_the_rotated_vector() {
+        // Against a 2000-panel Simpson rule of exp(u θ×) v (error ~1e-15).
+        let v = Vector3::new(0.3, -9.8, 1.2);
+        for theta in [
+            Vector3::new(1e-4, 2e-4, -1e-4),
+            Vector3::new(0.2, -0.1, 0.3),
+            Vector3::new(1.5, 2.0, -0.5),
+        ] {
+            let n = 2000;
+            let f = |u: f64| quat_from_rotation_vector(&(theta * u)).transform_vector(&v);
+            let mut sum = f(0.0) + f(1.0);
+            for i in 1..n {
+                sum += f(i as f64 / n as f64) * if i % 2 == 1 { 4.0 } else { 2.0 };
+            }
+            assert_relative_eq!(
+                rotation_mean(&theta, &v),
+                sum / (3.0 * n as f64),
+                epsilon = 1e-13
+            );
         }
     }
 

@@ -54,7 +54,14 @@ impl GravityModel {
     /// geodetic latitude `lat_rad` and ellipsoidal height `alt_m`.
     pub fn gravity_mps2(self, lat_rad: f64, alt_m: f64) -> f64 {
         let sin2 = lat_rad.sin().powi(2);
-        let surface = GAMMA_EQUATOR_MPS2 * (1.0 + SOMIGLIANA_K * sin2) / (1.0 - E2 * sin2).sqrt();
+        self.gravity_from_sin2(sin2, 1.0 / (1.0 - E2 * sin2).sqrt(), alt_m)
+    }
+
+    /// [`GravityModel::gravity_mps2`] from `sin²L` and `1/√(1 − e² sin²L)`,
+    /// which the mechanization already has (saves a `sin` and a `sqrt` per step).
+    #[inline]
+    pub fn gravity_from_sin2(self, sin2: f64, inv_sqrt_x: f64, alt_m: f64) -> f64 {
+        let surface = GAMMA_EQUATOR_MPS2 * (1.0 + SOMIGLIANA_K * sin2) * inv_sqrt_x;
         match self {
             GravityModel::Wgs84 => {
                 let linear = 2.0 / A_M * (1.0 + FLATTENING + M_RATIO - 2.0 * FLATTENING * sin2);

@@ -11,14 +11,15 @@
 //! cancels against the rotation of the frame). Hence
 //!
 //! ```text
-//! v(k) = exp(−ζ) [ v(k−1) + C_b^n(k−1) Δv_sf^b + (I + ½ ζ×) (g^n − ω_ie^n × v^n)_mid Δt ]
+//! v(k) = exp(−ζ) [ v(k−1) + C_b^n(k−1) Δv_sf^b + K(ζ) (g^n − ω_ie^n × v^n)_mid Δt ]
 //! ```
 //!
-//! with `ζ = ω_in^n Δt` the navigation-frame rotation over the step and
-//! `Δv_sf^b` from [`abins_attitude::compensation`]. The bracket treats the
-//! specific-force and gravity integrals to the same (second) order in `ζ`,
-//! so a body at rest on the rotating Earth stays at rest to rounding: the
-//! `½ Δθ × Δv` term of one cancels the `½ ζ × g` term of the other.
+//! with `ζ = ω_in^n Δt` the navigation-frame rotation over the step,
+//! `K(ζ) = ∫₀¹ exp(u ζ×) du` ([`abins_attitude::rotation::rotation_mean`])
+//! and `Δv_sf^b = K(Δθ) Δv + sculling` from [`abins_attitude::compensation`].
+//! Both integrals use the same kernel `K`, so a body at rest on the
+//! rotating Earth (where `C_b^n K(Δθ) C_n^b = K(ζ)` and `f^n = −g^n`) stays
+//! at rest to rounding.
 //! Gravity and Earth rate are evaluated at the interval midpoint (position
 //! and velocity extrapolated with the previous step's rates).
 //!
@@ -36,7 +37,7 @@
 use crate::earth::{self, GravityModel, Radii};
 use crate::error::NavError;
 use crate::state::NavState;
-use abins_attitude::rotation::quat_from_rotation_vector;
+use abins_attitude::rotation::{quat_from_rotation_vector, rotation_mean};
 use abins_attitude::{AttitudeIntegrator, BodyIncrement};
 use nalgebra::Vector3;
 
@@ -72,8 +73,10 @@ struct Local {
     omega_ie_n: Vector3<f64>,
     omega_en_n: Vector3<f64>,
     g_n: Vector3<f64>,
-    /// R_N + h, m.
-    rn_h: f64,
+    /// 1 / (R_N + h), 1/m.
+    inv_rn_h: f64,
+    /// 1 / ((R_E + h) cos L), 1/m.
+    inv_re_h_cos: f64,
 }
 
 /// Strapdown mechanization over one [`EarthModel`].
@@ -82,7 +85,7 @@ pub struct Mechanization {
     state: NavState,
     earth: EarthModel,
     attitude: AttitudeIntegrator,
-    /// `(R_N + h, (R_E + h) cos L)` fixed at the initial point, for `FlatLocal`.
+    /// `(R_N + h, (R_E + h) cos L)` fixed at the initial point, for `FlatLocal`, m.
     flat_radii_m: (f64, f64),
     /// Earth quantities at the previous step's midpoint (predictor input).
     last: Local,
@@ -113,11 +116,12 @@ impl Mechanization {
                 omega_ie_n: Vector3::zeros(),
                 omega_en_n: Vector3::zeros(),
                 g_n: Vector3::zeros(),
-                rn_h: 1.0,
+                inv_rn_h: 0.0,
+                inv_re_h_cos: 0.0,
             },
         };
         let (lat, alt, v) = (initial.lat_rad, initial.alt_m, initial.v_n);
-        m.last = m.local(lat, alt, &v).0;
+        m.last = m.local(lat, alt, &v);
         Ok(m)
     }
 
@@ -136,46 +140,46 @@ impl Mechanization {
         state.validate()?;
         self.state = state;
         self.attitude.set_q_nb(state.q_nb);
-        self.last = self.local(state.lat_rad, state.alt_m, &state.v_n).0;
+        self.last = self.local(state.lat_rad, state.alt_m, &state.v_n);
         Ok(())
     }
 
-    /// Earth quantities and the radii (R_N + h, R_E + h) at a point.
+    /// Earth quantities at a point (one `sin_cos`, one `sqrt`, three divisions).
     #[inline]
-    fn local(&self, lat_rad: f64, alt_m: f64, v_n: &Vector3<f64>) -> (Local, (f64, f64), f64) {
+    fn local(&self, lat_rad: f64, alt_m: f64, v_n: &Vector3<f64>) -> Local {
         match self.earth {
             EarthModel::Wgs84 { gravity } => {
                 let (sin_lat, cos_lat) = lat_rad.sin_cos();
-                let x = 1.0 - earth::E2 * sin_lat * sin_lat;
-                let re = earth::A_M / x.sqrt();
-                let rn_h = re * (1.0 - earth::E2) / x + alt_m;
-                let re_h = re + alt_m;
-                let local = Local {
+                let sin2 = sin_lat * sin_lat;
+                let inv_sqrt_x = 1.0 / (1.0 - earth::E2 * sin2).sqrt();
+                let re = earth::A_M * inv_sqrt_x;
+                let rn = re * (1.0 - earth::E2) * inv_sqrt_x * inv_sqrt_x;
+                let inv_rn_h = 1.0 / (rn + alt_m);
+                let inv_re_h = 1.0 / (re + alt_m);
+                let inv_cos = 1.0 / cos_lat;
+                Local {
                     omega_ie_n: Vector3::new(
                         earth::OMEGA_IE_RADPS * cos_lat,
                         0.0,
                         -earth::OMEGA_IE_RADPS * sin_lat,
                     ),
                     omega_en_n: Vector3::new(
-                        v_n.y / re_h,
-                        -v_n.x / rn_h,
-                        -v_n.y * sin_lat / (cos_lat * re_h),
+                        v_n.y * inv_re_h,
+                        -v_n.x * inv_rn_h,
+                        -v_n.y * sin_lat * inv_cos * inv_re_h,
                     ),
-                    g_n: gravity.gravity_n(lat_rad, alt_m),
-                    rn_h,
-                };
-                (local, (rn_h, re_h), cos_lat)
+                    g_n: Vector3::new(0.0, 0.0, gravity.gravity_from_sin2(sin2, inv_sqrt_x, alt_m)),
+                    inv_rn_h,
+                    inv_re_h_cos: inv_re_h * inv_cos,
+                }
             }
-            EarthModel::FlatLocal { gravity_mps2 } => {
-                let local = Local {
-                    omega_ie_n: Vector3::zeros(),
-                    omega_en_n: Vector3::zeros(),
-                    g_n: Vector3::new(0.0, 0.0, gravity_mps2),
-                    rn_h: self.flat_radii_m.0,
-                };
-                // The east radius was stored already multiplied by cos L0.
-                (local, self.flat_radii_m, 1.0)
-            }
+            EarthModel::FlatLocal { gravity_mps2 } => Local {
+                omega_ie_n: Vector3::zeros(),
+                omega_en_n: Vector3::zeros(),
+                g_n: Vector3::new(0.0, 0.0, gravity_mps2),
+                inv_rn_h: 1.0 / self.flat_radii_m.0,
+                inv_re_h_cos: 1.0 / self.flat_radii_m.1,
+            },
         }
     }
 
@@ -199,17 +203,22 @@ impl Mechanization {
         let c_nb = s.q_nb;
         let dv_sf_n = c_nb.transform_vector(&inc.dv_sf_b);
 
-        // Predictor: midpoint velocity and position from the previous step's Earth quantities.
+        // Predictor: the same update with the previous step's Earth quantities
+        // (and a first-order frame rotation), for the midpoint velocity and
+        // position. It must include the same rotation terms as the corrector,
+        // or a body at rest would see a spurious midpoint velocity.
         let p = &self.last;
-        let dv_pred = dv_sf_n + (p.g_n - (p.omega_ie_n * 2.0 + p.omega_en_n).cross(&s.v_n)) * h;
-        let v_mid = s.v_n + dv_pred * 0.5;
-        let lat_mid = s.lat_rad + 0.5 * h * v_mid.x / p.rn_h;
+        let zeta_p = (p.omega_ie_n + p.omega_en_n) * h;
+        let gc_p = p.g_n - p.omega_ie_n.cross(&s.v_n);
+        let u_p = s.v_n + dv_sf_n + rotation_mean(&zeta_p, &gc_p) * h;
+        let v_mid = (s.v_n + u_p - zeta_p.cross(&u_p)) * 0.5;
+        let lat_mid = s.lat_rad + 0.5 * h * v_mid.x * p.inv_rn_h;
         let alt_mid = s.alt_m - 0.5 * h * v_mid.z;
 
-        let (mid, (rn_h, re_h), cos_lat_mid) = self.local(lat_mid, alt_mid, &v_mid);
+        let mid = self.local(lat_mid, alt_mid, &v_mid);
         let zeta = (mid.omega_ie_n + mid.omega_en_n) * h;
         let gravity_coriolis = mid.g_n - mid.omega_ie_n.cross(&v_mid);
-        let u = s.v_n + dv_sf_n + (gravity_coriolis + zeta.cross(&gravity_coriolis) * 0.5) * h;
+        let u = s.v_n + dv_sf_n + rotation_mean(&zeta, &gravity_coriolis) * h;
         let q_nn = quat_from_rotation_vector(&(-zeta));
         let v_new = q_nn.transform_vector(&u);
 
@@ -217,8 +226,8 @@ impl Mechanization {
         let q_new = self.attitude.update(&inc.phi_b, &zeta);
         self.state = NavState {
             time_s: inc.t_start_s + h,
-            lat_rad: s.lat_rad + h * v_avg.x / rn_h,
-            lon_rad: s.lon_rad + h * v_avg.y / (re_h * cos_lat_mid),
+            lat_rad: s.lat_rad + h * v_avg.x * mid.inv_rn_h,
+            lon_rad: s.lon_rad + h * v_avg.y * mid.inv_re_h_cos,
             alt_m: s.alt_m - h * v_avg.z,
             v_n: v_new,
             q_nb: q_new,
