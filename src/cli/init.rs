@@ -75,10 +75,8 @@ impl InitArgs {
     pub fn resolve(&self) -> anyhow::Result<Initial> {
         let file = match &self.init {
             Some(p) => {
-                let text = std::fs::read_to_string(p)
-                    .with_context(|| format!("{}: cannot read", p.display()))?;
-                toml::from_str::<InitFile>(&text)
-                    .with_context(|| format!("{}: not a valid init file", p.display()))?
+                let text = std::fs::read_to_string(p).with_context(|| format!("{}: cannot read", p.display()))?;
+                toml::from_str::<InitFile>(&text).with_context(|| format!("{}: not a valid init file", p.display()))?
             }
             None => InitFile::default(),
         };
@@ -86,18 +84,15 @@ impl InitArgs {
             match flag.or(file) {
                 Some(x) if x.is_finite() => Ok(x),
                 Some(x) => bail!("initial {name} is not finite: {x}"),
-                None => bail!(
-                    "initial {name} is required (flag --{name} or `{name}_...` in --init FILE)"
-                ),
+                None => bail!("initial {name} is required (flag --{name} or `{name}_...` in --init FILE)"),
             }
         };
-        let opt =
-            |flag: Option<f64>, file: Option<f64>, name: &str| -> anyhow::Result<Option<f64>> {
-                match flag.or(file) {
-                    Some(x) if !x.is_finite() => bail!("initial {name} is not finite: {x}"),
-                    v => Ok(v),
-                }
-            };
+        let opt = |flag: Option<f64>, file: Option<f64>, name: &str| -> anyhow::Result<Option<f64>> {
+            match flag.or(file) {
+                Some(x) if !x.is_finite() => bail!("initial {name} is not finite: {x}"),
+                v => Ok(v),
+            }
+        };
         let z = |x: Option<f64>| x.unwrap_or(0.0);
         let lat_deg = need(self.lat, file.lat_deg, "lat")?;
         if lat_deg.abs() >= 90.0 {

@@ -28,6 +28,6 @@ enum Command {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Strapdown(a) => strapdown::run(a),
-        Command::Demo(a) => demo::run(a),
+        Command::Demo(a) => demo::run_demo(a),
     }
 }

@@ -83,9 +83,7 @@ impl ChainArgs {
                     GravityArg::LinearHeight => GravityModel::LinearHeight,
                 },
             },
-            EarthArg::Flat => EarthModel::FlatLocal {
-                gravity_mps2: self.flat_gravity,
-            },
+            EarthArg::Flat => EarthModel::FlatLocal { gravity_mps2: self.flat_gravity },
         }
     }
 
@@ -110,8 +108,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         && (initial.roll_deg.is_none() || initial.pitch_deg.is_none())
     {
         let f_b = mean_specific_force(&a.imu, seconds)?;
-        let (roll, pitch) =
-            level(&f_b).with_context(|| format!("{}: cannot level", a.imu.display()))?;
+        let (roll, pitch) = level(&f_b).with_context(|| format!("{}: cannot level", a.imu.display()))?;
         initial.roll_deg.get_or_insert(roll.to_degrees());
         initial.pitch_deg.get_or_insert(pitch.to_degrees());
         eprintln!(
@@ -179,10 +176,7 @@ fn mean_specific_force(path: &Path, seconds: f64) -> anyhow::Result<Vector3<f64>
         previous = Some(t);
     }
     if weight <= 0.0 {
-        bail!(
-            "{}: no samples in the first {seconds} s to level from",
-            path.display()
-        );
+        bail!("{}: no samples in the first {seconds} s to level from", path.display());
     }
     Ok(sum / weight)
 }

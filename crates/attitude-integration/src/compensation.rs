@@ -106,20 +106,12 @@ pub struct IncrementCompensator {
 impl IncrementCompensator {
     /// A compensator using `algorithm`.
     pub fn new(algorithm: IncrementAlgorithm) -> Self {
-        IncrementCompensator {
-            algorithm,
-            last_time_s: None,
-            history: [Knot::default(); 2],
-            history_len: 0,
-        }
+        IncrementCompensator { algorithm, last_time_s: None, history: [Knot::default(); 2], history_len: 0 }
     }
 
     /// Feed the next sample; returns the compensated interval that ends at
     /// `sample.time_s`, or `None` for the very first sample.
-    pub fn push(
-        &mut self,
-        sample: &IncrementSample,
-    ) -> Result<Option<BodyIncrement>, AttitudeError> {
+    pub fn push(&mut self, sample: &IncrementSample) -> Result<Option<BodyIncrement>, AttitudeError> {
         check_finite(&sample.dtheta_b, "dtheta_b", sample.time_s)?;
         check_finite(&sample.dv_b, "dv_b", sample.time_s)?;
         let Some(t0) = self.last_time_s else {
@@ -162,11 +154,7 @@ impl IncrementCompensator {
         };
 
         self.history[1] = self.history[0];
-        self.history[0] = Knot {
-            time_s: t0,
-            omega: sample.dtheta_b,
-            f: sample.dv_b,
-        };
+        self.history[0] = Knot { time_s: t0, omega: sample.dtheta_b, f: sample.dv_b };
         self.history_len = (self.history_len + 1).min(2);
         self.last_time_s = Some(sample.time_s);
         Ok(Some(out))
@@ -201,11 +189,7 @@ pub struct RateCompensator {
 impl RateCompensator {
     /// A compensator using `algorithm`.
     pub fn new(algorithm: RateAlgorithm) -> Self {
-        RateCompensator {
-            algorithm,
-            history: [Knot::default(); 2],
-            history_len: 0,
-        }
+        RateCompensator { algorithm, history: [Knot::default(); 2], history_len: 0 }
     }
 
     /// Feed the next sample; returns the compensated interval from the
@@ -215,11 +199,7 @@ impl RateCompensator {
         check_finite(&sample.f_b, "f_b", sample.time_s)?;
         let previous = (self.history_len > 0).then(|| self.history[0].time_s);
         let h = check_time(previous, sample.time_s)?;
-        let knot = Knot {
-            time_s: sample.time_s,
-            omega: sample.omega_ib_b,
-            f: sample.f_b,
-        };
+        let knot = Knot { time_s: sample.time_s, omega: sample.omega_ib_b, f: sample.f_b };
         if self.history_len == 0 {
             self.history[0] = knot;
             self.history_len = 1;
@@ -278,34 +258,16 @@ fn fit(
         1 => [[1.0 / m[0][0], 0.0, 0.0], [0.0; 3], [0.0; 3]],
         2 => {
             let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
-            [
-                [m[1][1] / det, -m[0][1] / det, 0.0],
-                [-m[1][0] / det, m[0][0] / det, 0.0],
-                [0.0; 3],
-            ]
+            [[m[1][1] / det, -m[0][1] / det, 0.0], [-m[1][0] / det, m[0][0] / det, 0.0], [0.0; 3]]
         }
         _ => {
-            let c = |r0: usize, r1: usize, c0: usize, c1: usize| {
-                m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0]
-            };
+            let c = |r0: usize, r1: usize, c0: usize, c1: usize| m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0];
             let det = m[0][0] * c(1, 2, 1, 2) - m[0][1] * c(1, 2, 0, 2) + m[0][2] * c(1, 2, 0, 1);
             // inv[i][j] = cofactor(j, i) / det.
             [
-                [
-                    c(1, 2, 1, 2) / det,
-                    -c(0, 2, 1, 2) / det,
-                    c(0, 1, 1, 2) / det,
-                ],
-                [
-                    -c(1, 2, 0, 2) / det,
-                    c(0, 2, 0, 2) / det,
-                    -c(0, 1, 0, 2) / det,
-                ],
-                [
-                    c(1, 2, 0, 1) / det,
-                    -c(0, 2, 0, 1) / det,
-                    c(0, 1, 0, 1) / det,
-                ],
+                [c(1, 2, 1, 2) / det, -c(0, 2, 1, 2) / det, c(0, 1, 1, 2) / det],
+                [-c(1, 2, 0, 2) / det, c(0, 2, 0, 2) / det, -c(0, 1, 0, 2) / det],
+                [c(1, 2, 0, 1) / det, -c(0, 2, 0, 1) / det, c(0, 1, 0, 1) / det],
             ]
         }
     };
@@ -358,32 +320,18 @@ fn finish(
     }
 }
 
-fn check_finite(
-    v: &Vector3<f64>,
-    quantity: &'static str,
-    time_s: f64,
-) -> Result<(), AttitudeError> {
+fn check_finite(v: &Vector3<f64>, quantity: &'static str, time_s: f64) -> Result<(), AttitudeError> {
     if !time_s.is_finite() {
-        return Err(AttitudeError::NonFinite {
-            quantity: "time_s",
-            time_s,
-        });
+        return Err(AttitudeError::NonFinite { quantity: "time_s", time_s });
     }
-    if v.iter().all(|x| x.is_finite()) {
-        Ok(())
-    } else {
-        Err(AttitudeError::NonFinite { quantity, time_s })
-    }
+    if v.iter().all(|x| x.is_finite()) { Ok(()) } else { Err(AttitudeError::NonFinite { quantity, time_s }) }
 }
 
 /// Interval length from `previous` to `time_s`, which must be positive and finite.
 fn check_time(previous: Option<f64>, time_s: f64) -> Result<f64, AttitudeError> {
     let previous_s = previous.unwrap_or(f64::NEG_INFINITY);
     if !time_s.is_finite() {
-        return Err(AttitudeError::NonFinite {
-            quantity: "time_s",
-            time_s,
-        });
+        return Err(AttitudeError::NonFinite { quantity: "time_s", time_s });
     }
     let h = time_s - previous_s;
     if previous.is_some() && !(h > 0.0) {
@@ -398,11 +346,7 @@ mod tests {
     use approx::assert_relative_eq;
 
     fn inc(t: f64, dtheta: [f64; 3], dv: [f64; 3]) -> IncrementSample {
-        IncrementSample {
-            time_s: t,
-            dtheta_b: Vector3::from(dtheta),
-            dv_b: Vector3::from(dv),
-        }
+        IncrementSample { time_s: t, dtheta_b: Vector3::from(dtheta), dv_b: Vector3::from(dv) }
     }
 
     #[test]
@@ -440,29 +384,17 @@ mod tests {
         let mut c = RateCompensator::new(RateAlgorithm::Quadratic);
         // Uneven spacing on purpose.
         for t in [t0 - 0.07, t0] {
-            c.push(&RateSample {
-                time_s: t,
-                omega_ib_b: omega(t),
-                f_b: Vector3::zeros(),
-            })
-            .unwrap();
+            c.push(&RateSample { time_s: t, omega_ib_b: omega(t), f_b: Vector3::zeros() }).unwrap();
         }
-        let out = c
-            .push(&RateSample {
-                time_s: t0 + h,
-                omega_ib_b: omega(t0 + h),
-                f_b: Vector3::zeros(),
-            })
-            .unwrap()
-            .unwrap();
+        let out =
+            c.push(&RateSample { time_s: t0 + h, omega_ib_b: omega(t0 + h), f_b: Vector3::zeros() }).unwrap().unwrap();
         // Closed form about t0: ω(t0+τ) = b0 + b1 τ + b2 τ².
         let b0 = omega(t0);
         let b1 = a1 + a2 * (2.0 * t0);
         let b2 = a2;
         let dtheta = b0 * h + b1 * (h * h / 2.0) + b2 * (h * h * h / 3.0);
-        let coning = (b0.cross(&b1) * h.powi(3) / 12.0)
-            + b0.cross(&b2) * h.powi(4) / 12.0
-            + b1.cross(&b2) * h.powi(5) / 60.0;
+        let coning =
+            (b0.cross(&b1) * h.powi(3) / 12.0) + b0.cross(&b2) * h.powi(4) / 12.0 + b1.cross(&b2) * h.powi(5) / 60.0;
         assert_relative_eq!(out.dtheta_b, dtheta, epsilon = 1e-15);
         assert_relative_eq!(out.phi_b - out.dtheta_b, coning, epsilon = 1e-15);
     }
@@ -471,27 +403,15 @@ mod tests {
     fn regress_bad_input_is_an_error() {
         let mut c = IncrementCompensator::new(IncrementAlgorithm::ThreeSample);
         c.push(&inc(1.0, [0.0; 3], [0.0; 3])).unwrap();
-        assert!(matches!(
-            c.push(&inc(1.0, [0.0; 3], [0.0; 3])),
-            Err(AttitudeError::TimeNotIncreasing { .. })
-        ));
+        assert!(matches!(c.push(&inc(1.0, [0.0; 3], [0.0; 3])), Err(AttitudeError::TimeNotIncreasing { .. })));
         assert!(matches!(
             c.push(&inc(2.0, [f64::NAN, 0.0, 0.0], [0.0; 3])),
-            Err(AttitudeError::NonFinite {
-                quantity: "dtheta_b",
-                ..
-            })
+            Err(AttitudeError::NonFinite { quantity: "dtheta_b", .. })
         ));
         let mut r = RateCompensator::new(RateAlgorithm::Linear);
         assert!(matches!(
-            r.push(&RateSample {
-                time_s: f64::INFINITY,
-                ..Default::default()
-            }),
-            Err(AttitudeError::NonFinite {
-                quantity: "time_s",
-                ..
-            })
+            r.push(&RateSample { time_s: f64::INFINITY, ..Default::default() }),
+            Err(AttitudeError::NonFinite { quantity: "time_s", .. })
         ));
     }
 }

@@ -1,8 +1,6 @@
 //! The attitude update `q_nb(k) = q_{n(k) n(k−1)} ⊗ q_nb(k−1) ⊗ q_{b(k−1) b(k)}`.
 
-use crate::compensation::{
-    IncrementAlgorithm, IncrementCompensator, RateAlgorithm, RateCompensator,
-};
+use crate::compensation::{IncrementAlgorithm, IncrementCompensator, RateAlgorithm, RateCompensator};
 use crate::error::AttitudeError;
 use crate::imu::{BodyIncrement, IncrementSample, RateSample};
 use crate::rotation::{quat_from_rotation_vector, renormalize};
@@ -106,11 +104,7 @@ impl GyroAttitude {
     }
 
     /// For rate samples with a chosen interpolation.
-    pub fn with_rate_algorithm(
-        q_nb: UnitQuaternion<f64>,
-        nav_rate: NavFrameRate,
-        alg: RateAlgorithm,
-    ) -> Self {
+    pub fn with_rate_algorithm(q_nb: UnitQuaternion<f64>, nav_rate: NavFrameRate, alg: RateAlgorithm) -> Self {
         GyroAttitude {
             integrator: AttitudeIntegrator::new(q_nb),
             nav_rate,
@@ -119,11 +113,7 @@ impl GyroAttitude {
     }
 
     /// For increment samples with a chosen coning algorithm.
-    pub fn from_increments(
-        q_nb: UnitQuaternion<f64>,
-        nav_rate: NavFrameRate,
-        alg: IncrementAlgorithm,
-    ) -> Self {
+    pub fn from_increments(q_nb: UnitQuaternion<f64>, nav_rate: NavFrameRate, alg: IncrementAlgorithm) -> Self {
         GyroAttitude {
             integrator: AttitudeIntegrator::new(q_nb),
             nav_rate,
@@ -136,23 +126,16 @@ impl GyroAttitude {
     /// [`AttitudeError::WrongInput`].
     pub fn push_rate(&mut self, sample: &RateSample) -> Result<UnitQuaternion<f64>, AttitudeError> {
         let Input::Rates(c) = &mut self.input else {
-            return Err(AttitudeError::WrongInput {
-                expected: "increment samples",
-            });
+            return Err(AttitudeError::WrongInput { expected: "increment samples" });
         };
         let inc = c.push(sample)?;
         Ok(self.apply(inc))
     }
 
     /// Feed an increment sample.
-    pub fn push_increment(
-        &mut self,
-        sample: &IncrementSample,
-    ) -> Result<UnitQuaternion<f64>, AttitudeError> {
+    pub fn push_increment(&mut self, sample: &IncrementSample) -> Result<UnitQuaternion<f64>, AttitudeError> {
         let Input::Increments(c) = &mut self.input else {
-            return Err(AttitudeError::WrongInput {
-                expected: "rate samples",
-            });
+            return Err(AttitudeError::WrongInput { expected: "rate samples" });
         };
         let inc = c.push(sample)?;
         Ok(self.apply(inc))
@@ -160,9 +143,7 @@ impl GyroAttitude {
 
     fn apply(&mut self, inc: Option<BodyIncrement>) -> UnitQuaternion<f64> {
         match inc {
-            Some(inc) => self
-                .integrator
-                .update(&inc.phi_b, &self.nav_rate.rotation(inc.dt_s)),
+            Some(inc) => self.integrator.update(&inc.phi_b, &self.nav_rate.rotation(inc.dt_s)),
             None => self.integrator.q_nb(),
         }
     }

@@ -37,16 +37,8 @@ mod tests {
         let ry = Matrix3::new(p.cos(), 0.0, p.sin(), 0.0, 1.0, 0.0, -p.sin(), 0.0, p.cos());
         let rz = Matrix3::new(h.cos(), -h.sin(), 0.0, h.sin(), h.cos(), 0.0, 0.0, 0.0, 1.0);
         let q = quat_from_euler(r, p, h);
-        assert_relative_eq!(
-            q.to_rotation_matrix().into_inner(),
-            rz * ry * rx,
-            epsilon = 1e-15
-        );
+        assert_relative_eq!(q.to_rotation_matrix().into_inner(), rz * ry * rx, epsilon = 1e-15);
         let (r2, p2, h2) = euler_from_quat(&q);
-        assert_relative_eq!(
-            Vector3::new(r2, p2, h2),
-            Vector3::new(r, p, h),
-            epsilon = 1e-14
-        );
+        assert_relative_eq!(Vector3::new(r2, p2, h2), Vector3::new(r, p, h), epsilon = 1e-14);
     }
 }

@@ -38,10 +38,7 @@ pub fn rotation_mean(theta: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
     let (a, b) = if x2 < SERIES_ANGLE_RAD * SERIES_ANGLE_RAD {
         // Omitted terms x⁶/40320 and x⁶/362880: below 3e-17 here.
         let x4 = x2 * x2;
-        (
-            0.5 - x2 / 24.0 + x4 / 720.0,
-            1.0 / 6.0 - x2 / 120.0 + x4 / 5040.0,
-        )
+        (0.5 - x2 / 24.0 + x4 / 720.0, 1.0 / 6.0 - x2 / 120.0 + x4 / 5040.0)
     } else {
         let x = x2.sqrt();
         let (s, c) = x.sin_cos();
@@ -55,11 +52,7 @@ pub fn rotation_mean(theta: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
 /// [`quat_from_rotation_vector`]), angle in `[0, π]`.
 pub fn rotation_vector_from_quat(q: &UnitQuaternion<f64>) -> Vector3<f64> {
     // Choose the hemisphere with w >= 0 so the angle is at most π.
-    let (w, v) = if q.w < 0.0 {
-        (-q.w, -q.imag())
-    } else {
-        (q.w, q.imag())
-    };
+    let (w, v) = if q.w < 0.0 { (-q.w, -q.imag()) } else { (q.w, q.imag()) };
     let s = v.norm();
     if s < 1e-8 {
         // 2 atan2(s, w) / s -> 2/w (1 - s²/(3w²)) for small s.
@@ -88,8 +81,7 @@ mod tests {
         let axis = Vector3::new(0.3, -0.5, 0.8).normalize();
         for angle in [0.0, 1e-12, 1e-6, 0.9e-2, 1.1e-2, 0.3, 2.0, 3.1] {
             let q = quat_from_rotation_vector(&(axis * angle));
-            let reference =
-                UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle);
+            let reference = UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle);
             assert_relative_eq!(q.coords, reference.coords, epsilon = 2e-16);
             assert_relative_eq!(q.norm(), 1.0, epsilon = 2e-16);
             assert_relative_eq!(rotation_vector_from_quat(&q), axis * angle, epsilon = 1e-15);
@@ -100,22 +92,14 @@ mod tests {
     fn val_rotation_mean_is_the_average_of_the_rotated_vector() {
         // Against a 2000-panel Simpson rule of exp(u θ×) v (error ~1e-15).
         let v = Vector3::new(0.3, -9.8, 1.2);
-        for theta in [
-            Vector3::new(1e-4, 2e-4, -1e-4),
-            Vector3::new(0.2, -0.1, 0.3),
-            Vector3::new(1.5, 2.0, -0.5),
-        ] {
+        for theta in [Vector3::new(1e-4, 2e-4, -1e-4), Vector3::new(0.2, -0.1, 0.3), Vector3::new(1.5, 2.0, -0.5)] {
             let n = 2000;
             let f = |u: f64| quat_from_rotation_vector(&(theta * u)).transform_vector(&v);
             let mut sum = f(0.0) + f(1.0);
             for i in 1..n {
                 sum += f(i as f64 / n as f64) * if i % 2 == 1 { 4.0 } else { 2.0 };
             }
-            assert_relative_eq!(
-                rotation_mean(&theta, &v),
-                sum / (3.0 * n as f64),
-                epsilon = 1e-13
-            );
+            assert_relative_eq!(rotation_mean(&theta, &v), sum / (3.0 * n as f64), epsilon = 1e-13);
         }
     }
 

@@ -42,9 +42,7 @@
 //!   polynomial; both follow in closed form from the samples below.
 
 use abins_attitude::rotation::rotation_vector_from_quat;
-use abins_attitude::{
-    GyroAttitude, IncrementAlgorithm, IncrementSample, NavFrameRate, RateAlgorithm, RateSample,
-};
+use abins_attitude::{GyroAttitude, IncrementAlgorithm, IncrementSample, NavFrameRate, RateAlgorithm, RateSample};
 use nalgebra::{UnitQuaternion, Vector3};
 
 #[derive(Clone, Copy)]
@@ -83,11 +81,7 @@ impl Coning {
     }
     fn rate(&self, t: f64) -> Vector3<f64> {
         let (w, (sb, cb)) = (self.omega, self.beta.sin_cos());
-        Vector3::new(
-            w * (cb - 1.0),
-            -w * sb * (w * t).sin(),
-            w * sb * (w * t).cos(),
-        )
+        Vector3::new(w * (cb - 1.0), -w * sb * (w * t).sin(), w * sb * (w * t).cos())
     }
     fn increment(&self, t0: f64, t1: f64) -> Vector3<f64> {
         let (w, (sb, cb)) = (self.omega, self.beta.sin_cos());
@@ -115,15 +109,8 @@ impl Coning {
 /// Measured x drift (rad/s): least-squares slope of the nav-frame error's x component.
 fn measured_drift(times: &[f64], errors_x: &[f64]) -> f64 {
     let n = times.len() as f64;
-    let (mt, me) = (
-        times.iter().sum::<f64>() / n,
-        errors_x.iter().sum::<f64>() / n,
-    );
-    let sxy: f64 = times
-        .iter()
-        .zip(errors_x)
-        .map(|(t, e)| (t - mt) * (e - me))
-        .sum();
+    let (mt, me) = (times.iter().sum::<f64>() / n, errors_x.iter().sum::<f64>() / n);
+    let sxy: f64 = times.iter().zip(errors_x).map(|(t, e)| (t - mt) * (e - me)).sum();
     let sxx: f64 = times.iter().map(|t| (t - mt).powi(2)).sum();
     sxy / sxx
 }
@@ -135,18 +122,10 @@ fn nav_error_x(truth: &UnitQuaternion<f64>, est: &UnitQuaternion<f64>) -> f64 {
 fn run_increments(c: Coning, h: f64, steps: usize, alg: IncrementAlgorithm) -> f64 {
     let mut att = GyroAttitude::from_increments(c.q_nb(0.0), NavFrameRate::Inertial, alg);
     let (mut ts, mut es) = (Vec::new(), Vec::new());
-    att.push_increment(&IncrementSample {
-        time_s: 0.0,
-        ..Default::default()
-    })
-    .unwrap();
+    att.push_increment(&IncrementSample { time_s: 0.0, ..Default::default() }).unwrap();
     for k in 1..=steps {
         let (t0, t1) = ((k - 1) as f64 * h, k as f64 * h);
-        let s = IncrementSample {
-            time_s: t1,
-            dtheta_b: c.increment(t0, t1),
-            dv_b: Vector3::zeros(),
-        };
+        let s = IncrementSample { time_s: t1, dtheta_b: c.increment(t0, t1), dv_b: Vector3::zeros() };
         let q = att.push_increment(&s).unwrap();
         ts.push(t1);
         es.push(nav_error_x(&c.q_nb(t1), &q));
@@ -159,13 +138,7 @@ fn run_rates(c: Coning, h: f64, steps: usize, alg: RateAlgorithm) -> f64 {
     let (mut ts, mut es) = (Vec::new(), Vec::new());
     for k in 0..=steps {
         let t = k as f64 * h;
-        let q = att
-            .push_rate(&RateSample {
-                time_s: t,
-                omega_ib_b: c.rate(t),
-                f_b: Vector3::zeros(),
-            })
-            .unwrap();
+        let q = att.push_rate(&RateSample { time_s: t, omega_ib_b: c.rate(t), f_b: Vector3::zeros() }).unwrap();
         ts.push(t);
         es.push(nav_error_x(&c.q_nb(t), &q));
     }
@@ -179,9 +152,7 @@ fn analytic_increment_drift(c: Coning, h: f64, alg: IncrementAlgorithm) -> f64 {
     let c_hat = match alg {
         IncrementAlgorithm::OneSample => 0.0,
         IncrementAlgorithm::TwoSample => l * lam.sin() / 12.0,
-        IncrementAlgorithm::ThreeSample => {
-            l * (7.0 / 60.0 * lam.sin() - 1.0 / 60.0 * (2.0 * lam).sin())
-        }
+        IncrementAlgorithm::ThreeSample => l * (7.0 / 60.0 * lam.sin() - 1.0 / 60.0 * (2.0 * lam).sin()),
     };
     (c_hat - c.true_coning(h)) / h
 }
@@ -189,20 +160,14 @@ fn analytic_increment_drift(c: Coning, h: f64, alg: IncrementAlgorithm) -> f64 {
 /// Analytic drift of the rate algorithms at a representative step k.
 fn analytic_rate_drift(c: Coning, h: f64, alg: RateAlgorithm) -> f64 {
     let tk = 10.0 * h; // any step: the result does not depend on it
-    let (w0, w1, w2) = (
-        c.rate_perp(tk),
-        c.rate_perp(tk - h),
-        c.rate_perp(tk - 2.0 * h),
-    );
+    let (w0, w1, w2) = (c.rate_perp(tk), c.rate_perp(tk - h), c.rate_perp(tk - 2.0 * h));
     // Interpolating polynomial about t_{k-1} in u = (t - t_{k-1})/h, values scaled by h:
     // linear: A0 = w1 h, A1 = (w0 - w1) h; quadratic adds A1 = (w0 - w2) h/2, A2 = (w0 - 2 w1 + w2) h/2.
     let (a0, a1, a2) = match alg {
         RateAlgorithm::Linear => (w1.scale(h), w0.sub(w1).scale(h), C(0.0, 0.0)),
-        RateAlgorithm::Quadratic => (
-            w1.scale(h),
-            w0.sub(w2).scale(h / 2.0),
-            w0.sub(w1.scale(2.0)).add(w2).scale(h / 2.0),
-        ),
+        RateAlgorithm::Quadratic => {
+            (w1.scale(h), w0.sub(w2).scale(h / 2.0), w0.sub(w1.scale(2.0)).add(w2).scale(h / 2.0))
+        }
     };
     // Estimated transverse increment and coning term of the polynomial (x component).
     let dtheta_hat = a0.add(a1.scale(0.5)).add(a2.scale(1.0 / 3.0));
@@ -220,19 +185,12 @@ fn analytic_rate_drift(c: Coning, h: f64, alg: RateAlgorithm) -> f64 {
 #[test]
 fn val_coning_body_rate_formula_matches_the_attitude() {
     // 2 q⁻¹ dq/dt by a central difference (error ~ h² |q'''| ~ 1e-10 here).
-    let c = Coning {
-        omega: 30.0,
-        beta: 0.3,
-    };
+    let c = Coning { omega: 30.0, beta: 0.3 };
     for t in [0.0, 0.123, 1.7] {
         let h = 1e-6;
         let dq = (c.q_nb(t + h).into_inner() - c.q_nb(t - h).into_inner()) / (2.0 * h);
         let w = (c.q_nb(t).into_inner().conjugate() * dq * 2.0).imag();
-        assert!(
-            (w - c.rate(t)).norm() < 1e-6 * c.omega,
-            "t = {t}: {w} vs {}",
-            c.rate(t)
-        );
+        assert!((w - c.rate(t)).norm() < 1e-6 * c.omega, "t = {t}: {w} vs {}", c.rate(t));
         // Increments are the integral of the rate (Simpson on a fine grid, error ~1e-13).
         let n = 2000;
         let hh = 0.01 / n as f64;
@@ -252,25 +210,13 @@ fn val_coning_drift_matches_the_analytic_drift_for_every_algorithm() {
     let h = 0.01;
     let steps = 4000;
     for lam in [0.3, 0.5] {
-        let c = Coning {
-            omega: lam / h,
-            beta: 1f64.to_radians(),
-        };
-        for alg in [
-            IncrementAlgorithm::OneSample,
-            IncrementAlgorithm::TwoSample,
-            IncrementAlgorithm::ThreeSample,
-        ] {
+        let c = Coning { omega: lam / h, beta: 1f64.to_radians() };
+        for alg in [IncrementAlgorithm::OneSample, IncrementAlgorithm::TwoSample, IncrementAlgorithm::ThreeSample] {
             let measured = run_increments(c, h, steps, alg);
             let analytic = analytic_increment_drift(c, h, alg);
             let rel = (measured - analytic).abs() / analytic.abs();
-            println!(
-                "λ = {lam}: {alg:?}: measured {measured:.4e} rad/s, analytic {analytic:.4e} rad/s, rel {rel:.2e}"
-            );
-            assert!(
-                rel < 0.10,
-                "{alg:?} at λ = {lam}: measured {measured:e}, analytic {analytic:e}"
-            );
+            println!("λ = {lam}: {alg:?}: measured {measured:.4e} rad/s, analytic {analytic:.4e} rad/s, rel {rel:.2e}");
+            assert!(rel < 0.10, "{alg:?} at λ = {lam}: measured {measured:e}, analytic {analytic:e}");
         }
         for alg in [RateAlgorithm::Linear, RateAlgorithm::Quadratic] {
             let measured = run_rates(c, h, steps, alg);
@@ -279,10 +225,7 @@ fn val_coning_drift_matches_the_analytic_drift_for_every_algorithm() {
             println!(
                 "λ = {lam}: rates {alg:?}: measured {measured:.4e} rad/s, analytic {analytic:.4e} rad/s, rel {rel:.2e}"
             );
-            assert!(
-                rel < 0.10,
-                "rates {alg:?} at λ = {lam}: measured {measured:e}, analytic {analytic:e}"
-            );
+            assert!(rel < 0.10, "rates {alg:?} at λ = {lam}: measured {measured:e}, analytic {analytic:e}");
         }
     }
 }
@@ -292,15 +235,9 @@ fn val_coning_drift_matches_the_analytic_drift_for_every_algorithm() {
 #[test]
 fn val_coning_algorithms_rank_as_predicted() {
     let h = 0.01;
-    let c = Coning {
-        omega: 0.2 / h,
-        beta: 1f64.to_radians(),
-    };
+    let c = Coning { omega: 0.2 / h, beta: 1f64.to_radians() };
     let one = analytic_increment_drift(c, h, IncrementAlgorithm::OneSample).abs();
     let two = analytic_increment_drift(c, h, IncrementAlgorithm::TwoSample).abs();
     let three = analytic_increment_drift(c, h, IncrementAlgorithm::ThreeSample).abs();
-    assert!(
-        one > 50.0 * two && two > 20.0 * three,
-        "{one:e} {two:e} {three:e}"
-    );
+    assert!(one > 50.0 * two && two > 20.0 * three, "{one:e} {two:e} {three:e}");
 }

@@ -33,64 +33,38 @@ fn bench(c: &mut Criterion) {
     let increments: Vec<IncrementSample> = (0..N)
         .map(|k| {
             let (w, f) = motion(k);
-            IncrementSample {
-                time_s: k as f64 * DT,
-                dtheta_b: w * DT,
-                dv_b: f * DT,
-            }
+            IncrementSample { time_s: k as f64 * DT, dtheta_b: w * DT, dv_b: f * DT }
         })
         .collect();
     let rates: Vec<RateSample> = (0..N)
         .map(|k| {
             let (w, f) = motion(k);
-            RateSample {
-                time_s: k as f64 * DT,
-                omega_ib_b: w,
-                f_b: f,
-            }
+            RateSample { time_s: k as f64 * DT, omega_ib_b: w, f_b: f }
         })
         .collect();
     let mut g = c.benchmark_group("strapdown_step");
     g.throughput(Throughput::Elements(N as u64));
-    for alg in [
-        IncrementAlgorithm::TwoSample,
-        IncrementAlgorithm::ThreeSample,
-    ] {
-        g.bench_with_input(
-            BenchmarkId::new("increments", format!("{alg:?}")),
-            &alg,
-            |b, &alg| {
-                b.iter(|| {
-                    let mut ins = Strapdown::try_new(
-                        initial(),
-                        EarthModel::default(),
-                        ImuInput::Increments(alg),
-                    )
-                    .unwrap();
-                    for s in &increments {
-                        ins.push_increment(s).unwrap();
-                    }
-                    black_box(*ins.state())
-                })
-            },
-        );
+    for alg in [IncrementAlgorithm::TwoSample, IncrementAlgorithm::ThreeSample] {
+        g.bench_with_input(BenchmarkId::new("increments", format!("{alg:?}")), &alg, |b, &alg| {
+            b.iter(|| {
+                let mut ins = Strapdown::try_new(initial(), EarthModel::default(), ImuInput::Increments(alg)).unwrap();
+                for s in &increments {
+                    ins.push_increment(s).unwrap();
+                }
+                black_box(*ins.state())
+            })
+        });
     }
     for alg in [RateAlgorithm::Linear, RateAlgorithm::Quadratic] {
-        g.bench_with_input(
-            BenchmarkId::new("rates", format!("{alg:?}")),
-            &alg,
-            |b, &alg| {
-                b.iter(|| {
-                    let mut ins =
-                        Strapdown::try_new(initial(), EarthModel::default(), ImuInput::Rates(alg))
-                            .unwrap();
-                    for s in &rates {
-                        ins.push_rate(s).unwrap();
-                    }
-                    black_box(*ins.state())
-                })
-            },
-        );
+        g.bench_with_input(BenchmarkId::new("rates", format!("{alg:?}")), &alg, |b, &alg| {
+            b.iter(|| {
+                let mut ins = Strapdown::try_new(initial(), EarthModel::default(), ImuInput::Rates(alg)).unwrap();
+                for s in &rates {
+                    ins.push_rate(s).unwrap();
+                }
+                black_box(*ins.state())
+            })
+        });
     }
     g.finish();
 }

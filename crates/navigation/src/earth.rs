@@ -25,8 +25,7 @@ pub const GAMMA_EQUATOR_MPS2: f64 = 9.780_325_335_9;
 pub const GAMMA_POLE_MPS2: f64 = 9.832_184_937_8;
 
 /// Somigliana's constant `k = (b γ_p − a γ_e) / (a γ_e)`.
-const SOMIGLIANA_K: f64 =
-    (B_M * GAMMA_POLE_MPS2 - A_M * GAMMA_EQUATOR_MPS2) / (A_M * GAMMA_EQUATOR_MPS2);
+const SOMIGLIANA_K: f64 = (B_M * GAMMA_POLE_MPS2 - A_M * GAMMA_EQUATOR_MPS2) / (A_M * GAMMA_EQUATOR_MPS2);
 /// `m = ω² a² b / GM`, the ratio of centrifugal to gravitational force on the equator.
 const M_RATIO: f64 = OMEGA_IE_RADPS * OMEGA_IE_RADPS * A_M * A_M * B_M / GM_M3PS2;
 
@@ -93,20 +92,13 @@ impl Radii {
     pub fn at(lat_rad: f64) -> Self {
         let x = 1.0 - E2 * lat_rad.sin().powi(2);
         let prime_vertical_m = A_M / x.sqrt();
-        Radii {
-            meridian_m: prime_vertical_m * (1.0 - E2) / x,
-            prime_vertical_m,
-        }
+        Radii { meridian_m: prime_vertical_m * (1.0 - E2) / x, prime_vertical_m }
     }
 }
 
 /// Earth rotation rate `ω_ie^n` resolved in NED at latitude `lat_rad`, rad/s.
 pub fn earth_rate_n(lat_rad: f64) -> Vector3<f64> {
-    Vector3::new(
-        OMEGA_IE_RADPS * lat_rad.cos(),
-        0.0,
-        -OMEGA_IE_RADPS * lat_rad.sin(),
-    )
+    Vector3::new(OMEGA_IE_RADPS * lat_rad.cos(), 0.0, -OMEGA_IE_RADPS * lat_rad.sin())
 }
 
 /// Transport rate `ω_en^n` (rotation of NED relative to the Earth caused by
@@ -123,11 +115,7 @@ pub fn ecef_from_lla(lat_rad: f64, lon_rad: f64, alt_m: f64) -> Vector3<f64> {
     let re = Radii::at(lat_rad).prime_vertical_m;
     let (sl, cl) = lat_rad.sin_cos();
     let (so, co) = lon_rad.sin_cos();
-    Vector3::new(
-        (re + alt_m) * cl * co,
-        (re + alt_m) * cl * so,
-        (re * (1.0 - E2) + alt_m) * sl,
-    )
+    Vector3::new((re + alt_m) * cl * co, (re + alt_m) * cl * so, (re * (1.0 - E2) + alt_m) * sl)
 }
 
 #[cfg(test)]
@@ -149,17 +137,9 @@ mod tests {
     #[test]
     fn val_normal_gravity_on_the_ellipsoid() {
         for model in [GravityModel::Wgs84, GravityModel::LinearHeight] {
-            assert_relative_eq!(
-                model.gravity_mps2(0.0, 0.0),
-                GAMMA_EQUATOR_MPS2,
-                epsilon = 1e-12
-            );
+            assert_relative_eq!(model.gravity_mps2(0.0, 0.0), GAMMA_EQUATOR_MPS2, epsilon = 1e-12);
             let pole = std::f64::consts::FRAC_PI_2;
-            assert_relative_eq!(
-                model.gravity_mps2(pole, 0.0),
-                GAMMA_POLE_MPS2,
-                epsilon = 1e-12
-            );
+            assert_relative_eq!(model.gravity_mps2(pole, 0.0), GAMMA_POLE_MPS2, epsilon = 1e-12);
         }
         // Free-air gradient near the surface, about -3.086e-6 s^-2 at 45 deg.
         let lat = 45f64.to_radians();

@@ -19,9 +19,7 @@ pub enum NavError {
     },
     /// Latitude outside (−90°, 90°) or too close to a pole for NED
     /// mechanization (the transport rate has a `tan L` singularity).
-    #[error(
-        "latitude {lat_deg} deg is outside the NED mechanization's range (|lat| < {limit_deg} deg)"
-    )]
+    #[error("latitude {lat_deg} deg is outside the NED mechanization's range (|lat| < {limit_deg} deg)")]
     Latitude {
         /// The offending latitude, degrees.
         lat_deg: f64,

@@ -10,5 +10,5 @@ mod strapdown;
 pub use earth::GravityModel;
 pub use error::NavError;
 pub use mechanization::{EarthModel, Mechanization};
-pub use state::{MAX_ABS_LAT_RAD, NavState, level};
+pub use state::{MAX_ABS_LAT_RAD, NavState, StateDifference, level};
 pub use strapdown::{ImuInput, Strapdown};

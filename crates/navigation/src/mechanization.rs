@@ -61,9 +61,7 @@ pub enum EarthModel {
 
 impl Default for EarthModel {
     fn default() -> Self {
-        EarthModel::Wgs84 {
-            gravity: GravityModel::Wgs84,
-        }
+        EarthModel::Wgs84 { gravity: GravityModel::Wgs84 }
     }
 }
 
@@ -98,20 +96,14 @@ impl Mechanization {
         if let EarthModel::FlatLocal { gravity_mps2 } = earth
             && !(gravity_mps2.is_finite() && gravity_mps2 >= 0.0)
         {
-            return Err(NavError::InvalidParameter {
-                what: "flat-Earth gravity, m/s²",
-                value: gravity_mps2,
-            });
+            return Err(NavError::InvalidParameter { what: "flat-Earth gravity, m/s²", value: gravity_mps2 });
         }
         let r = Radii::at(initial.lat_rad);
         let mut m = Mechanization {
             state: initial,
             earth,
             attitude: AttitudeIntegrator::new(initial.q_nb),
-            flat_radii_m: (
-                r.meridian_m + initial.alt_m,
-                (r.prime_vertical_m + initial.alt_m) * initial.lat_rad.cos(),
-            ),
+            flat_radii_m: (r.meridian_m + initial.alt_m, (r.prime_vertical_m + initial.alt_m) * initial.lat_rad.cos()),
             last: Local {
                 omega_ie_n: Vector3::zeros(),
                 omega_en_n: Vector3::zeros(),
@@ -158,11 +150,7 @@ impl Mechanization {
                 let inv_re_h = 1.0 / (re + alt_m);
                 let inv_cos = 1.0 / cos_lat;
                 Local {
-                    omega_ie_n: Vector3::new(
-                        earth::OMEGA_IE_RADPS * cos_lat,
-                        0.0,
-                        -earth::OMEGA_IE_RADPS * sin_lat,
-                    ),
+                    omega_ie_n: Vector3::new(earth::OMEGA_IE_RADPS * cos_lat, 0.0, -earth::OMEGA_IE_RADPS * sin_lat),
                     omega_en_n: Vector3::new(
                         v_n.y * inv_re_h,
                         -v_n.x * inv_rn_h,
@@ -188,17 +176,11 @@ impl Mechanization {
         let s = self.state;
         let h = inc.dt_s;
         if !(h > 0.0 && h.is_finite()) {
-            return Err(NavError::InvalidParameter {
-                what: "interval length dt, s",
-                value: h,
-            });
+            return Err(NavError::InvalidParameter { what: "interval length dt, s", value: h });
         }
         // Tolerate rounding in accumulated times (1e-9 relative).
         if (inc.t_start_s - s.time_s).abs() > 1e-9 * s.time_s.abs().max(1.0) {
-            return Err(NavError::TimeMismatch {
-                state_s: s.time_s,
-                start_s: inc.t_start_s,
-            });
+            return Err(NavError::TimeMismatch { state_s: s.time_s, start_s: inc.t_start_s });
         }
         let c_nb = s.q_nb;
         let dv_sf_n = c_nb.transform_vector(&inc.dv_sf_b);
@@ -234,9 +216,7 @@ impl Mechanization {
         };
         self.last = mid;
         // One cheap test on the hot path; the full check names the culprit.
-        if !(self.state.lat_rad.abs() <= crate::state::MAX_ABS_LAT_RAD
-            && (v_new.x + v_new.y + v_new.z).is_finite())
-        {
+        if !(self.state.lat_rad.abs() <= crate::state::MAX_ABS_LAT_RAD && (v_new.x + v_new.y + v_new.z).is_finite()) {
             self.state.validate()?;
         }
         Ok(&self.state)

@@ -4,8 +4,7 @@ use crate::error::NavError;
 use crate::mechanization::{EarthModel, Mechanization};
 use crate::state::NavState;
 use abins_attitude::{
-    IncrementAlgorithm, IncrementCompensator, IncrementSample, RateAlgorithm, RateCompensator,
-    RateSample,
+    IncrementAlgorithm, IncrementCompensator, IncrementSample, RateAlgorithm, RateCompensator, RateSample,
 };
 
 /// Which kind of IMU samples the chain takes, and the algorithm for them.
@@ -65,20 +64,12 @@ pub struct Strapdown {
 
 impl Strapdown {
     /// Build the chain from an initial state.
-    pub fn try_new(
-        initial: NavState,
-        earth: EarthModel,
-        input: ImuInput,
-    ) -> Result<Self, NavError> {
+    pub fn try_new(initial: NavState, earth: EarthModel, input: ImuInput) -> Result<Self, NavError> {
         let compensator = match input {
             ImuInput::Rates(a) => Compensator::Rates(RateCompensator::new(a)),
             ImuInput::Increments(a) => Compensator::Increments(IncrementCompensator::new(a)),
         };
-        Ok(Strapdown {
-            mech: Mechanization::try_new(initial, earth)?,
-            compensator,
-            started: false,
-        })
+        Ok(Strapdown { mech: Mechanization::try_new(initial, earth)?, compensator, started: false })
     }
 
     /// The current navigation state.
@@ -95,10 +86,7 @@ impl Strapdown {
         if !self.started {
             let state_s = self.mech.state().time_s;
             if (time_s - state_s).abs() > 1e-9 * state_s.abs().max(1.0) {
-                return Err(NavError::TimeMismatch {
-                    state_s,
-                    start_s: time_s,
-                });
+                return Err(NavError::TimeMismatch { state_s, start_s: time_s });
             }
             self.started = true;
         }
@@ -109,10 +97,7 @@ impl Strapdown {
     pub fn push_rate(&mut self, sample: &RateSample) -> Result<&NavState, NavError> {
         self.check_first(sample.time_s)?;
         let Compensator::Rates(c) = &mut self.compensator else {
-            return Err(abins_attitude::AttitudeError::WrongInput {
-                expected: "increment samples",
-            }
-            .into());
+            return Err(abins_attitude::AttitudeError::WrongInput { expected: "increment samples" }.into());
         };
         match c.push(sample)? {
             Some(inc) => self.mech.step(&inc),
@@ -124,10 +109,7 @@ impl Strapdown {
     pub fn push_increment(&mut self, sample: &IncrementSample) -> Result<&NavState, NavError> {
         self.check_first(sample.time_s)?;
         let Compensator::Increments(c) = &mut self.compensator else {
-            return Err(abins_attitude::AttitudeError::WrongInput {
-                expected: "rate samples",
-            }
-            .into());
+            return Err(abins_attitude::AttitudeError::WrongInput { expected: "rate samples" }.into());
         };
         match c.push(sample)? {
             Some(inc) => self.mech.step(&inc),

@@ -52,36 +52,20 @@ pub struct ImuCsvReader {
 
 impl std::fmt::Debug for ImuCsvReader {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("ImuCsvReader")
-            .field("path", &self.path)
-            .field("form", &self.form)
-            .finish()
+        f.debug_struct("ImuCsvReader").field("path", &self.path).field("form", &self.form).finish()
     }
 }
 
 impl ImuCsvReader {
     /// Open `path` and read its header row.
     pub fn open(path: &Path) -> Result<Self, ReplayError> {
-        let io = |source| ReplayError::Io {
-            path: path.to_owned(),
-            source,
-        };
+        let io = |source| ReplayError::Io { path: path.to_owned(), source };
         let file = File::open(path).map_err(io)?;
-        let mut reader = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
-            .from_reader(BufReader::new(file));
-        let header_err = |message: String| ReplayError::Header {
-            path: path.to_owned(),
-            message,
-        };
-        let headers = reader
-            .headers()
-            .map_err(|e| header_err(e.to_string()))?
-            .clone();
+        let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(BufReader::new(file));
+        let header_err = |message: String| ReplayError::Header { path: path.to_owned(), message };
+        let headers = reader.headers().map_err(|e| header_err(e.to_string()))?.clone();
         let find = |name: &str| headers.iter().position(|h| h == name);
-        let rates = [
-            "gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z",
-        ];
+        let rates = ["gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z"];
         let increments = ["theta_x", "theta_y", "theta_z", "dv_x", "dv_y", "dv_z"];
         let time = find("time").ok_or_else(|| header_err("no `time` column".into()))?;
         let pick = |names: &[&str; 6]| -> Option<[usize; 6]> {
@@ -95,7 +79,9 @@ impl ImuCsvReader {
             (Some(r), None) => (ImuForm::Rates, r),
             (None, Some(i)) => (ImuForm::Increments, i),
             (Some(_), Some(_)) => {
-                return Err(header_err("both rate (gyro_*, accel_*) and increment (theta_*, dv_*) columns; keep one set".into()));
+                return Err(header_err(
+                    "both rate (gyro_*, accel_*) and increment (theta_*, dv_*) columns; keep one set".into(),
+                ));
             }
             (None, None) => {
                 return Err(header_err(
@@ -132,31 +118,18 @@ impl ImuCsvReader {
     pub fn next_record(&mut self) -> Result<Option<ImuRecord>, ReplayError> {
         let more = self.reader.read_record(&mut self.record).map_err(|e| {
             let line = e.position().map_or(0, |p| p.line());
-            ReplayError::Row {
-                path: self.path.clone(),
-                line,
-                message: e.to_string(),
-            }
+            ReplayError::Row { path: self.path.clone(), line, message: e.to_string() }
         })?;
         if !more {
             return Ok(None);
         }
         let line = self.record.position().map_or(0, |p| p.line());
-        let row_err = |message: String| ReplayError::Row {
-            path: self.path.clone(),
-            line,
-            message,
-        };
+        let row_err = |message: String| ReplayError::Row { path: self.path.clone(), line, message };
         let mut v = [0.0; 7];
         for (k, (&col, out)) in self.columns.iter().zip(v.iter_mut()).enumerate() {
             let name = || self.column_name(k);
-            let field = self
-                .record
-                .get(col)
-                .ok_or_else(|| row_err(format!("missing field `{}`", name())))?;
-            let x: f64 = field
-                .parse()
-                .map_err(|_| row_err(format!("`{}` = {field:?} is not a number", name())))?;
+            let field = self.record.get(col).ok_or_else(|| row_err(format!("missing field `{}`", name())))?;
+            let x: f64 = field.parse().map_err(|_| row_err(format!("`{}` = {field:?} is not a number", name())))?;
             if !x.is_finite() {
                 return Err(row_err(format!("`{}` = {field} is not finite", name())));
             }
@@ -166,34 +139,20 @@ impl ImuCsvReader {
         if let Some(prev) = self.previous_time_s
             && time_s <= prev
         {
-            return Err(row_err(format!(
-                "time {time_s} s does not increase (previous row: {prev} s)"
-            )));
+            return Err(row_err(format!("time {time_s} s does not increase (previous row: {prev} s)")));
         }
         self.previous_time_s = Some(time_s);
         let a = Vector3::new(v[1], v[2], v[3]);
         let b = Vector3::new(v[4], v[5], v[6]);
         Ok(Some(match self.form {
-            ImuForm::Rates => ImuRecord::Rate(RateSample {
-                time_s,
-                omega_ib_b: a,
-                f_b: b,
-            }),
-            ImuForm::Increments => ImuRecord::Increment(IncrementSample {
-                time_s,
-                dtheta_b: a,
-                dv_b: b,
-            }),
+            ImuForm::Rates => ImuRecord::Rate(RateSample { time_s, omega_ib_b: a, f_b: b }),
+            ImuForm::Increments => ImuRecord::Increment(IncrementSample { time_s, dtheta_b: a, dv_b: b }),
         }))
     }
 
     fn column_name(&self, k: usize) -> &'static str {
-        const RATES: [&str; 7] = [
-            "time", "gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z",
-        ];
-        const INCS: [&str; 7] = [
-            "time", "theta_x", "theta_y", "theta_z", "dv_x", "dv_y", "dv_z",
-        ];
+        const RATES: [&str; 7] = ["time", "gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z"];
+        const INCS: [&str; 7] = ["time", "theta_x", "theta_y", "theta_z", "dv_x", "dv_y", "dv_z"];
         match self.form {
             ImuForm::Rates => RATES[k],
             ImuForm::Increments => INCS[k],

@@ -22,10 +22,7 @@ pub struct NavCsvWriter {
 }
 
 fn write_err(path: &Path) -> impl Fn(std::io::Error) -> ReplayError + '_ {
-    move |source| ReplayError::Io {
-        path: path.to_owned(),
-        source,
-    }
+    move |source| ReplayError::Io { path: path.to_owned(), source }
 }
 
 impl NavCsvWriter {
@@ -33,11 +30,7 @@ impl NavCsvWriter {
     pub fn create(path: &Path) -> Result<Self, ReplayError> {
         let mut out = AtomicFile::create(path)?;
         writeln!(out.writer(), "{NAV_HEADER}").map_err(write_err(path))?;
-        Ok(NavCsvWriter {
-            path: path.to_owned(),
-            out,
-            rows: 0,
-        })
+        Ok(NavCsvWriter { path: path.to_owned(), out, rows: 0 })
     }
 
     /// Append one state. Heading is in (−180°, 180°].
@@ -89,31 +82,13 @@ impl ImuCsvWriter {
             ImuForm::Increments => "time,theta_x,theta_y,theta_z,dv_x,dv_y,dv_z",
         };
         writeln!(out.writer(), "{header}").map_err(write_err(path))?;
-        Ok(ImuCsvWriter {
-            path: path.to_owned(),
-            out,
-        })
+        Ok(ImuCsvWriter { path: path.to_owned(), out })
     }
 
     /// Append one row: the time and the two triads (rate/accel or theta/dv).
-    pub fn write(
-        &mut self,
-        time_s: f64,
-        a: &Vector3<f64>,
-        b: &Vector3<f64>,
-    ) -> Result<(), ReplayError> {
-        writeln!(
-            self.out.writer(),
-            "{},{},{},{},{},{},{}",
-            time_s,
-            a.x,
-            a.y,
-            a.z,
-            b.x,
-            b.y,
-            b.z
-        )
-        .map_err(write_err(&self.path))
+    pub fn write(&mut self, time_s: f64, a: &Vector3<f64>, b: &Vector3<f64>) -> Result<(), ReplayError> {
+        writeln!(self.out.writer(), "{},{},{},{},{},{},{}", time_s, a.x, a.y, a.z, b.x, b.y, b.z)
+            .map_err(write_err(&self.path))
     }
 
     /// Complete the file under its final name.

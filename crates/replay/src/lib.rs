@@ -20,34 +20,20 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("abins-replay-test-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let p = dir.join(name);
-        std::fs::File::create(&p)
-            .unwrap()
-            .write_all(content.as_bytes())
-            .unwrap();
+        std::fs::File::create(&p).unwrap().write_all(content.as_bytes()).unwrap();
         p
     }
 
     #[test]
     fn regress_reads_rates_and_increments_in_any_column_order() {
-        let p = temp(
-            "rates.csv",
-            "accel_x,accel_y,accel_z,time,gyro_x,gyro_y,gyro_z\n1,2,3,0.5,0.1,0.2,0.3\n",
-        );
+        let p = temp("rates.csv", "accel_x,accel_y,accel_z,time,gyro_x,gyro_y,gyro_z\n1,2,3,0.5,0.1,0.2,0.3\n");
         let mut r = ImuCsvReader::open(&p).unwrap();
         assert_eq!(r.form(), ImuForm::Rates);
-        let ImuRecord::Rate(s) = r.next_record().unwrap().unwrap() else {
-            panic!("rate expected")
-        };
+        let ImuRecord::Rate(s) = r.next_record().unwrap().unwrap() else { panic!("rate expected") };
         assert_eq!((s.time_s, s.omega_ib_b.z, s.f_b.x), (0.5, 0.3, 1.0));
         assert!(r.next_record().unwrap().is_none());
-        let p = temp(
-            "inc.csv",
-            "time,theta_x,theta_y,theta_z,dv_x,dv_y,dv_z\n0,0,0,0,0,0,0\n0.1,1e-3,0,0,0,0,-0.98\n",
-        );
-        let recs: Vec<_> = ImuCsvReader::open(&p)
-            .unwrap()
-            .collect::<Result<_, _>>()
-            .unwrap();
+        let p = temp("inc.csv", "time,theta_x,theta_y,theta_z,dv_x,dv_y,dv_z\n0,0,0,0,0,0,0\n0.1,1e-3,0,0,0,0,-0.98\n");
+        let recs: Vec<_> = ImuCsvReader::open(&p).unwrap().collect::<Result<_, _>>().unwrap();
         assert_eq!(recs.len(), 2);
         assert!(matches!(recs[1], ImuRecord::Increment(s) if s.dv_b.z == -0.98));
     }
@@ -67,30 +53,14 @@ mod tests {
                 "line 3",
                 "does not increase",
             ),
-            (
-                "t3.csv",
-                "time,gyro_x,gyro_y,gyro_z,accel_x,accel_y,accel_z\n0,0,0,0,0,0,NaN\n",
-                "line 2",
-                "not finite",
-            ),
-            (
-                "t4.csv",
-                "time,gyro_x,gyro_y,gyro_z,accel_x,accel_y,accel_z\n0,0,0,0,0,0\n",
-                "line 2",
-                "",
-            ),
+            ("t3.csv", "time,gyro_x,gyro_y,gyro_z,accel_x,accel_y,accel_z\n0,0,0,0,0,0,NaN\n", "line 2", "not finite"),
+            ("t4.csv", "time,gyro_x,gyro_y,gyro_z,accel_x,accel_y,accel_z\n0,0,0,0,0,0\n", "line 2", ""),
         ];
         for (name, content, line, what) in cases {
             let p = temp(name, content);
-            let err = ImuCsvReader::open(&p)
-                .unwrap()
-                .find_map(|r| r.err())
-                .expect("an error");
+            let err = ImuCsvReader::open(&p).unwrap().find_map(|r| r.err()).expect("an error");
             let msg = err.to_string();
-            assert!(
-                msg.contains(name) && msg.contains(line) && msg.contains(what),
-                "{msg}"
-            );
+            assert!(msg.contains(name) && msg.contains(line) && msg.contains(what), "{msg}");
         }
         let p = temp("t5.csv", "time,a,b\n");
         let msg = ImuCsvReader::open(&p).unwrap_err().to_string();
@@ -116,9 +86,6 @@ mod tests {
             // Dropped without finish().
         }
         assert!(!path.exists());
-        assert!(
-            std::fs::read_dir(&dir).unwrap().next().is_none(),
-            "partial file left behind"
-        );
+        assert!(std::fs::read_dir(&dir).unwrap().next().is_none(), "partial file left behind");
     }
 }

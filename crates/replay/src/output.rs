@@ -21,15 +21,8 @@ impl AtomicFile {
         let mut name = path.file_name().unwrap_or_default().to_os_string();
         name.push(".partial");
         let temp_path = path.with_file_name(name);
-        let file = File::create(&temp_path).map_err(|source| ReplayError::Io {
-            path: temp_path.clone(),
-            source,
-        })?;
-        Ok(AtomicFile {
-            final_path: path.to_owned(),
-            temp_path,
-            writer: Some(BufWriter::new(file)),
-        })
+        let file = File::create(&temp_path).map_err(|source| ReplayError::Io { path: temp_path.clone(), source })?;
+        Ok(AtomicFile { final_path: path.to_owned(), temp_path, writer: Some(BufWriter::new(file)) })
     }
 
     /// The writer for the content.
@@ -45,10 +38,8 @@ impl AtomicFile {
         };
         let mut w = self.writer.take().expect("commit once");
         w.flush().map_err(io(&self.temp_path))?;
-        let file = w.into_inner().map_err(|e| ReplayError::Io {
-            path: self.temp_path.clone(),
-            source: e.into_error(),
-        })?;
+        let file =
+            w.into_inner().map_err(|e| ReplayError::Io { path: self.temp_path.clone(), source: e.into_error() })?;
         file.sync_all().map_err(io(&self.temp_path))?;
         std::fs::rename(&self.temp_path, &self.final_path).map_err(io(&self.final_path))?;
         Ok(())

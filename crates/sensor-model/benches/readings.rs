@@ -22,14 +22,10 @@ fn bench(c: &mut Criterion) {
     c.bench_function("ideal_readings/mimu4444_24", |b| {
         b.iter(|| ideal_readings(black_box(&g), black_box(&k), &mut out).expect("sized buffer"))
     });
-    let mut sim =
-        SensorArraySimulator::new(g.clone(), &ErrorSpec::realistic(), 1).expect("valid spec");
+    let mut sim = SensorArraySimulator::new(g.clone(), &ErrorSpec::realistic(), 1).expect("valid spec");
     let mut readings = ArrayReadings::new(g.len());
     c.bench_function("simulator_realistic/mimu4444_24", |b| {
-        b.iter(|| {
-            sim.step_into(black_box(&k), 0.016, &mut readings)
-                .expect("valid input")
-        })
+        b.iter(|| sim.step_into(black_box(&k), 0.016, &mut readings).expect("valid input"))
     });
 }
 

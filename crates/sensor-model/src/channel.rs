@@ -27,13 +27,7 @@ pub(crate) fn sigma_from_density(density: f64, dt_s: f64) -> f64 {
 /// clip. Always draws the same three variates whatever the parameters, so
 /// that switching one error on or off leaves the others' realisations
 /// unchanged.
-pub(crate) fn apply(
-    value: f64,
-    rw_state: &mut f64,
-    p: &ChannelNoise,
-    dt_s: f64,
-    rng: &mut StdRng,
-) -> (f64, bool) {
+pub(crate) fn apply(value: f64, rw_state: &mut f64, p: &ChannelNoise, dt_s: f64, rng: &mut StdRng) -> (f64, bool) {
     let n_rw: f64 = StandardNormal.sample(rng);
     let n_white: f64 = StandardNormal.sample(rng);
     let u: f64 = rng.random::<f64>();

@@ -103,11 +103,7 @@ pub(crate) fn check_non_negative(name: &'static str, value: f64) -> Result<(), S
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {
-        Err(SensorError::InvalidParameter {
-            name,
-            value,
-            reason: "must be finite and non-negative",
-        })
+        Err(SensorError::InvalidParameter { name, value, reason: "must be finite and non-negative" })
     }
 }
 
@@ -116,11 +112,7 @@ pub(crate) fn check_finite(name: &'static str, value: f64) -> Result<(), SensorE
     if value.is_finite() {
         Ok(())
     } else {
-        Err(SensorError::InvalidParameter {
-            name,
-            value,
-            reason: "must be finite",
-        })
+        Err(SensorError::InvalidParameter { name, value, reason: "must be finite" })
     }
 }
 
@@ -129,10 +121,6 @@ pub(crate) fn check_positive(name: &'static str, value: f64) -> Result<(), Senso
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(SensorError::InvalidParameter {
-            name,
-            value,
-            reason: "must be finite and positive",
-        })
+        Err(SensorError::InvalidParameter { name, value, reason: "must be finite and positive" })
     }
 }

@@ -56,18 +56,11 @@ impl SensingElement {
         if !(norm.is_finite() && norm > 0.0) {
             return Err(SensorError::ZeroAxis { norm });
         }
-        Ok(SensingElement {
-            position_m,
-            axis: direction / norm,
-        })
+        Ok(SensingElement { position_m, axis: direction / norm })
     }
 
     /// Element whose axis is given by the spherical angles of SPEC §1.
-    pub fn from_angles(
-        position_m: Vector3<f64>,
-        phi_rad: f64,
-        theta_rad: f64,
-    ) -> Result<Self, SensorError> {
+    pub fn from_angles(position_m: Vector3<f64>, phi_rad: f64, theta_rad: f64) -> Result<Self, SensorError> {
         crate::error::check_finite("phi_rad", phi_rad)?;
         crate::error::check_finite("theta_rad", theta_rad)?;
         Self::try_new(position_m, axis_from_angles(phi_rad, theta_rad))
@@ -86,30 +79,18 @@ impl SensingElement {
         let (phi, theta) = self.angles();
         let (st, ct) = theta.sin_cos();
         let (sp, cp) = phi.sin_cos();
-        (
-            Vector3::new(ct * cp, -st, ct * sp),
-            Vector3::new(-sp, 0.0, cp),
-        )
+        (Vector3::new(ct * cp, -st, ct * sp), Vector3::new(-sp, 0.0, cp))
     }
 
     /// The installed element of SPEC §5: position `r + δr` (eq. 8) and axis
     /// `e(φ + δφ, θ + δθ)` (eq. 9), with `(φ, θ)` from [`Self::angles`].
-    pub fn perturbed(
-        &self,
-        d_phi_rad: f64,
-        d_theta_rad: f64,
-        d_r_m: Vector3<f64>,
-    ) -> SensingElement {
+    pub fn perturbed(&self, d_phi_rad: f64, d_theta_rad: f64, d_r_m: Vector3<f64>) -> SensingElement {
         let (phi, theta) = self.angles();
         // Adding the difference (rather than returning e(φ+δφ, θ+δθ)) keeps
         // the axis bit-identical when δφ = δθ = 0: the angle round trip alone
         // would move it by an ulp.
-        let change =
-            axis_from_angles(phi + d_phi_rad, theta + d_theta_rad) - axis_from_angles(phi, theta);
-        SensingElement {
-            position_m: self.position_m + d_r_m,
-            axis: self.axis + change,
-        }
+        let change = axis_from_angles(phi + d_phi_rad, theta + d_theta_rad) - axis_from_angles(phi, theta);
+        SensingElement { position_m: self.position_m + d_r_m, axis: self.axis + change }
     }
 }
 
@@ -129,10 +110,7 @@ pub struct ImuTriad {
 impl ImuTriad {
     /// Triad aligned with the array frame.
     pub fn aligned(position_m: Vector3<f64>) -> Self {
-        ImuTriad {
-            position_m,
-            array_from_sensor: Matrix3::identity(),
-        }
+        ImuTriad { position_m, array_from_sensor: Matrix3::identity() }
     }
 }
 
@@ -168,10 +146,7 @@ impl ArrayGeometry {
     /// Validate and build an array from single-axis elements (no triads).
     pub fn try_new(elements: Vec<SensingElement>) -> Result<Self, SensorError> {
         validate_elements(&elements)?;
-        Ok(ArrayGeometry {
-            elements,
-            triads: Vec::new(),
-        })
+        Ok(ArrayGeometry { elements, triads: Vec::new() })
     }
 
     /// Array made of triaxial IMUs only, in the given order; element
@@ -197,10 +172,7 @@ impl ArrayGeometry {
             });
         }
         validate_elements(&elements)?;
-        Ok(ArrayGeometry {
-            elements,
-            triads: self.triads.clone(),
-        })
+        Ok(ArrayGeometry { elements, triads: self.triads.clone() })
     }
 
     /// The sensing elements, in reading order.
@@ -225,18 +197,13 @@ impl ArrayGeometry {
 
     /// Index of the triad that owns element `element`, if any.
     pub fn triad_of_element(&self, element: usize) -> Option<usize> {
-        self.triads
-            .iter()
-            .position(|t| t.element_range().contains(&element))
+        self.triads.iter().position(|t| t.element_range().contains(&element))
     }
 
     /// Largest distance of an element from the origin `O`, m (the ρ of
     /// SPEC §5 for a centred array).
     pub fn max_radius_m(&self) -> f64 {
-        self.elements
-            .iter()
-            .map(|e| e.position_m.norm())
-            .fold(0.0, f64::max)
+        self.elements.iter().map(|e| e.position_m.norm()).fold(0.0, f64::max)
     }
 
     /// The paper's six radial accelerometers (SPEC §3, Fig. 2):
@@ -244,22 +211,8 @@ impl ArrayGeometry {
     /// not depend on ε and see only the diagonal of `ω ωᵀ`.
     pub fn six_radial(rho_m: f64) -> Result<Self, SensorError> {
         crate::error::check_positive("rho_m", rho_m)?;
-        let axes = [
-            Vector3::x(),
-            Vector3::y(),
-            Vector3::z(),
-            -Vector3::x(),
-            -Vector3::y(),
-            -Vector3::z(),
-        ];
-        Self::try_new(
-            axes.iter()
-                .map(|e| SensingElement {
-                    position_m: rho_m * e,
-                    axis: *e,
-                })
-                .collect(),
-        )
+        let axes = [Vector3::x(), Vector3::y(), Vector3::z(), -Vector3::x(), -Vector3::y(), -Vector3::z()];
+        Self::try_new(axes.iter().map(|e| SensingElement { position_m: rho_m * e, axis: *e }).collect())
     }
 
     /// Six accelerometers at the face centres of a cube (`r_i = ρ n_i`, the
@@ -287,10 +240,7 @@ impl ArrayGeometry {
         Self::try_new(
             table
                 .iter()
-                .map(|(n, d)| SensingElement {
-                    position_m: rho_m * Vector3::from(*n),
-                    axis: s * Vector3::from(*d),
-                })
+                .map(|(n, d)| SensingElement { position_m: rho_m * Vector3::from(*n), axis: s * Vector3::from(*d) })
                 .collect(),
         )
     }
@@ -301,17 +251,8 @@ impl ArrayGeometry {
     pub fn tetrahedron_triads(radius_m: f64) -> Result<Self, SensorError> {
         crate::error::check_positive("radius_m", radius_m)?;
         let a = radius_m / 3f64.sqrt();
-        let v = [
-            [1.0, 1.0, 1.0],
-            [1.0, -1.0, -1.0],
-            [-1.0, 1.0, -1.0],
-            [-1.0, -1.0, 1.0],
-        ];
-        Self::try_from_triads(
-            v.iter()
-                .map(|p| ImuTriad::aligned(a * Vector3::from(*p)))
-                .collect(),
-        )
+        let v = [[1.0, 1.0, 1.0], [1.0, -1.0, -1.0], [-1.0, 1.0, -1.0], [-1.0, -1.0, 1.0]];
+        Self::try_from_triads(v.iter().map(|p| ImuTriad::aligned(a * Vector3::from(*p))).collect())
     }
 
     /// Eight aligned triads at the corners `(±s, ±s, ±s)` of a cube centred
@@ -341,10 +282,7 @@ impl ArrayGeometry {
         let mut imus = Vec::with_capacity(8);
         for (x, y) in xy {
             imus.push(ImuTriad::aligned(Vector3::new(x, y, h)));
-            imus.push(ImuTriad {
-                position_m: Vector3::new(x, y, -h),
-                array_from_sensor: bottom,
-            });
+            imus.push(ImuTriad { position_m: Vector3::new(x, y, -h), array_from_sensor: bottom });
         }
         Self::try_from_triads(imus)
     }
@@ -408,10 +346,7 @@ impl ArrayGeometryBuilder {
             return Err(e);
         }
         validate_elements(&self.elements)?;
-        Ok(ArrayGeometry {
-            elements: self.elements,
-            triads: self.triads,
-        })
+        Ok(ArrayGeometry { elements: self.elements, triads: self.triads })
     }
 }
 
@@ -423,11 +358,7 @@ fn validate_rotation(triad: usize, imu: &ImuTriad) -> Result<(), SensorError> {
     let orthonormality_error = (r.transpose() * r - Matrix3::identity()).abs().max();
     let determinant = r.determinant();
     if orthonormality_error > ROTATION_TOLERANCE || determinant <= 0.0 {
-        return Err(SensorError::NotARotation {
-            triad,
-            orthonormality_error,
-            determinant,
-        });
+        return Err(SensorError::NotARotation { triad, orthonormality_error, determinant });
     }
     Ok(())
 }
@@ -468,11 +399,7 @@ mod tests {
     fn val_spherical_angles_round_trip() {
         // SPEC §1: θ from +Y, φ from +X towards +Z.
         assert_relative_eq!(axis_from_angles(0.0, 0.0), Vector3::y(), epsilon = 1e-15);
-        assert_relative_eq!(
-            axis_from_angles(0.0, std::f64::consts::FRAC_PI_2),
-            Vector3::x(),
-            epsilon = 1e-15
-        );
+        assert_relative_eq!(axis_from_angles(0.0, std::f64::consts::FRAC_PI_2), Vector3::x(), epsilon = 1e-15);
         assert_relative_eq!(
             axis_from_angles(std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2),
             Vector3::z(),
@@ -493,29 +420,17 @@ mod tests {
 
     #[test]
     fn val_validation_errors() {
-        let ok = SensingElement {
-            position_m: Vector3::zeros(),
-            axis: Vector3::x(),
-        };
+        let ok = SensingElement { position_m: Vector3::zeros(), axis: Vector3::x() };
         assert_eq!(ArrayGeometry::try_new(vec![]), Err(SensorError::Empty));
         let mut bad = ok;
         bad.position_m.x = f64::NAN;
-        assert_eq!(
-            ArrayGeometry::try_new(vec![ok, bad]),
-            Err(SensorError::NonFinite { index: 1 })
-        );
+        assert_eq!(ArrayGeometry::try_new(vec![ok, bad]), Err(SensorError::NonFinite { index: 1 }));
         let mut bad = ok;
         bad.axis = Vector3::new(2.0, 0.0, 0.0);
-        assert!(matches!(
-            ArrayGeometry::try_new(vec![bad]),
-            Err(SensorError::AxisNotUnit { index: 0, .. })
-        ));
+        assert!(matches!(ArrayGeometry::try_new(vec![bad]), Err(SensorError::AxisNotUnit { index: 0, .. })));
         let mut bad = ok;
         bad.axis = Vector3::zeros();
-        assert!(matches!(
-            ArrayGeometry::try_new(vec![bad]),
-            Err(SensorError::AxisNotUnit { index: 0, .. })
-        ));
+        assert!(matches!(ArrayGeometry::try_new(vec![bad]), Err(SensorError::AxisNotUnit { index: 0, .. })));
         assert!(matches!(
             SensingElement::try_new(Vector3::zeros(), Vector3::zeros()),
             Err(SensorError::ZeroAxis { .. })
@@ -523,18 +438,8 @@ mod tests {
         let mut anti = ok;
         anti.axis = -Vector3::x();
         assert_eq!(
-            ArrayGeometry::try_new(vec![
-                ok,
-                SensingElement {
-                    axis: Vector3::y(),
-                    ..ok
-                },
-                anti
-            ]),
-            Err(SensorError::DuplicateElement {
-                first: 0,
-                second: 2
-            })
+            ArrayGeometry::try_new(vec![ok, SensingElement { axis: Vector3::y(), ..ok }, anti]),
+            Err(SensorError::DuplicateElement { first: 0, second: 2 })
         );
         let skew = ImuTriad {
             position_m: Vector3::zeros(),
@@ -556,14 +461,8 @@ mod tests {
         assert!(ArrayGeometry::six_radial(f64::NAN).is_err());
         // Two triads at the same point duplicate each other.
         assert!(matches!(
-            ArrayGeometry::try_from_triads(vec![
-                ImuTriad::aligned(Vector3::x()),
-                ImuTriad::aligned(Vector3::x())
-            ]),
-            Err(SensorError::DuplicateElement {
-                first: 0,
-                second: 3
-            })
+            ArrayGeometry::try_from_triads(vec![ImuTriad::aligned(Vector3::x()), ImuTriad::aligned(Vector3::x())]),
+            Err(SensorError::DuplicateElement { first: 0, second: 3 })
         ));
     }
 
@@ -612,30 +511,17 @@ mod tests {
         let p: Vec<_> = t.triads().iter().map(|tr| tr.imu.position_m).collect();
         for i in 0..4 {
             for j in i + 1..4 {
-                assert_relative_eq!(
-                    (p[i] - p[j]).norm(),
-                    2.0 * (2.0f64 / 3.0).sqrt() * 0.05,
-                    epsilon = 1e-15
-                );
+                assert_relative_eq!((p[i] - p[j]).norm(), 2.0 * (2.0f64 / 3.0).sqrt() * 0.05, epsilon = 1e-15);
             }
         }
         let c = ArrayGeometry::cube_corner_triads(0.01).unwrap();
         assert_eq!(c.len(), 24);
-        assert_eq!(
-            c.triads()[0].imu.position_m,
-            Vector3::new(-0.01, -0.01, -0.01)
-        );
+        assert_eq!(c.triads()[0].imu.position_m, Vector3::new(-0.01, -0.01, -0.01));
         let f = ArrayGeometry::six_face_diagonal(0.02).unwrap();
         for el in f.elements() {
             assert_relative_eq!(el.position_m.norm(), 0.02, epsilon = 1e-15);
-            assert!(
-                el.axis.dot(&el.position_m).abs() < 1e-18,
-                "axis lies in the face"
-            );
+            assert!(el.axis.dot(&el.position_m).abs() < 1e-18, "axis lies in the face");
         }
-        assert_eq!(
-            ArrayGeometry::six_radial(0.1).unwrap().triad_of_element(0),
-            None
-        );
+        assert_eq!(ArrayGeometry::six_radial(0.1).unwrap().triad_of_element(0), None);
     }
 }

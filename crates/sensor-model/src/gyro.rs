@@ -74,14 +74,8 @@ impl GyroErrorSpec {
     pub fn validate(&self) -> Result<(), SensorError> {
         check_non_negative("bias_rad_s", self.bias_rad_s)?;
         check_non_negative("scale_ppm", self.scale_ppm)?;
-        check_non_negative(
-            "noise_density_rad_s_per_sqrt_hz",
-            self.noise_density_rad_s_per_sqrt_hz,
-        )?;
-        check_non_negative(
-            "bias_random_walk_rad_s_per_sqrt_s",
-            self.bias_random_walk_rad_s_per_sqrt_s,
-        )?;
+        check_non_negative("noise_density_rad_s_per_sqrt_hz", self.noise_density_rad_s_per_sqrt_hz)?;
+        check_non_negative("bias_random_walk_rad_s_per_sqrt_s", self.bias_random_walk_rad_s_per_sqrt_s)?;
         check_non_negative("bounded_rad_s", self.bounded_rad_s)?;
         check_non_negative("quantization_rad_s", self.quantization_rad_s)?;
         if let Some(r) = self.range_rad_s {
@@ -114,14 +108,8 @@ impl GyroAxisErrors {
     fn validate(&self) -> Result<(), SensorError> {
         check_finite("bias_rad_s", self.bias_rad_s)?;
         check_finite("scale_factor", self.scale_factor)?;
-        check_non_negative(
-            "noise_density_rad_s_per_sqrt_hz",
-            self.noise_density_rad_s_per_sqrt_hz,
-        )?;
-        check_non_negative(
-            "bias_random_walk_rad_s_per_sqrt_s",
-            self.bias_random_walk_rad_s_per_sqrt_s,
-        )?;
+        check_non_negative("noise_density_rad_s_per_sqrt_hz", self.noise_density_rad_s_per_sqrt_hz)?;
+        check_non_negative("bias_random_walk_rad_s_per_sqrt_s", self.bias_random_walk_rad_s_per_sqrt_s)?;
         check_non_negative("bounded_rad_s", self.bounded_rad_s)?;
         check_non_negative("quantization_rad_s", self.quantization_rad_s)?;
         if let Some(r) = self.range_rad_s {
@@ -198,11 +186,7 @@ impl GyroTriadSimulator {
     }
 
     /// One reading of the true rate `omega_ib_b` over a sample of `dt_s`.
-    pub fn step(
-        &mut self,
-        omega_ib_b: &Vector3<f64>,
-        dt_s: f64,
-    ) -> Result<GyroReading, SensorError> {
+    pub fn step(&mut self, omega_ib_b: &Vector3<f64>, dt_s: f64) -> Result<GyroReading, SensorError> {
         check_positive("dt_s", dt_s)?;
         if let Some(bad) = omega_ib_b.iter().find(|x| !x.is_finite()) {
             return Err(SensorError::InvalidParameter {
@@ -215,13 +199,7 @@ impl GyroTriadSimulator {
         for j in 0..3 {
             let a = &self.axes[j];
             let clean = (1.0 + a.scale_factor) * omega_ib_b[j] + a.bias_rad_s;
-            let (v, sat) = channel::apply(
-                clean,
-                &mut self.rw_state_rad_s[j],
-                &a.noise(),
-                dt_s,
-                &mut self.rng,
-            );
+            let (v, sat) = channel::apply(clean, &mut self.rw_state_rad_s[j], &a.noise(), dt_s, &mut self.rng);
             out.omega_ib_b[j] = v;
             out.saturated[j] = sat;
         }
@@ -235,12 +213,8 @@ mod tests {
 
     #[test]
     fn val_gyro_bias_scale_saturation() {
-        let spec = GyroErrorSpec {
-            bias_rad_s: 0.01,
-            scale_ppm: 5000.0,
-            range_rad_s: Some(30.0),
-            ..GyroErrorSpec::ideal()
-        };
+        let spec =
+            GyroErrorSpec { bias_rad_s: 0.01, scale_ppm: 5000.0, range_rad_s: Some(30.0), ..GyroErrorSpec::ideal() };
         let mut g = GyroTriadSimulator::new(&spec, 3).unwrap();
         let w = Vector3::new(1.0, -2.0, 40.0);
         let r = g.step(&w, 0.01).unwrap();

@@ -42,11 +42,7 @@ use crate::measurement::{ArrayKinematics, ideal_reading};
 use nalgebra::Vector3;
 
 /// First-order change of the axis, `δe = e_θ δθ + sin θ e_φ δφ` (SPEC §5).
-pub fn axis_change_first_order(
-    element: &SensingElement,
-    d_phi_rad: f64,
-    d_theta_rad: f64,
-) -> Vector3<f64> {
+pub fn axis_change_first_order(element: &SensingElement, d_phi_rad: f64, d_theta_rad: f64) -> Vector3<f64> {
     let (phi, theta) = element.angles();
     let (st, ct) = theta.sin_cos();
     let (sp, cp) = phi.sin_cos();
@@ -109,33 +105,18 @@ pub struct InstallationCoefficients {
 
 impl InstallationEnvelope {
     /// Validated envelope (every magnitude finite and non-negative).
-    pub fn try_new(
-        f_o_mps2: f64,
-        omega_rad_s: f64,
-        epsilon_rad_s2: f64,
-        rho_m: f64,
-    ) -> Result<Self, SensorError> {
+    pub fn try_new(f_o_mps2: f64, omega_rad_s: f64, epsilon_rad_s2: f64, rho_m: f64) -> Result<Self, SensorError> {
         check_non_negative("f_o_mps2", f_o_mps2)?;
         check_non_negative("omega_rad_s", omega_rad_s)?;
         check_non_negative("epsilon_rad_s2", epsilon_rad_s2)?;
         check_non_negative("rho_m", rho_m)?;
-        Ok(InstallationEnvelope {
-            f_o_mps2,
-            omega_rad_s,
-            epsilon_rad_s2,
-            rho_m,
-        })
+        Ok(InstallationEnvelope { f_o_mps2, omega_rad_s, epsilon_rad_s2, rho_m })
     }
 
     /// Envelope of one instant's kinematics for an array of radius `rho_m`.
     pub fn of_kinematics(k: &ArrayKinematics, rho_m: f64) -> Result<Self, SensorError> {
         k.check_finite()?;
-        Self::try_new(
-            k.f_o_b.norm(),
-            k.omega_ib_b.norm(),
-            k.epsilon_b.norm(),
-            rho_m,
-        )
+        Self::try_new(k.f_o_b.norm(), k.omega_ib_b.norm(), k.epsilon_b.norm(), rho_m)
     }
 
     /// The coefficients of SPEC §5. Paper's example (9.81 m/s², 32 rad/s,
@@ -151,44 +132,27 @@ impl InstallationEnvelope {
 
     /// Second-order remainder `R₂` (module docs): `|ΔA − δA| ≤ R₂` for every
     /// element with `|r| ≤ ρ`, `|δφ|, |δθ| ≤ δ`, `|δr| ≤ Δρ`.
-    pub fn second_order_remainder(
-        &self,
-        axis_error_rad: f64,
-        position_error_m: f64,
-    ) -> Result<f64, SensorError> {
+    pub fn second_order_remainder(&self, axis_error_rad: f64, position_error_m: f64) -> Result<f64, SensorError> {
         check_non_negative("axis_error_rad", axis_error_rad)?;
         check_non_negative("position_error_m", position_error_m)?;
         let w2 = self.omega_rad_s * self.omega_rad_s;
         let f_max = self.f_o_mps2 + self.rho_m * (self.epsilon_rad_s2 + w2);
         let golden = 0.5 * (1.0 + 5f64.sqrt());
         Ok(golden * f_max * axis_error_rad * axis_error_rad
-            + std::f64::consts::SQRT_2
-                * (self.epsilon_rad_s2 + w2)
-                * position_error_m
-                * axis_error_rad)
+            + std::f64::consts::SQRT_2 * (self.epsilon_rad_s2 + w2) * position_error_m * axis_error_rad)
     }
 
     /// Rigorous bound on the exact deviation: SPEC §5's first-order bound
     /// plus [`Self::second_order_remainder`].
-    pub fn exact_bound(
-        &self,
-        axis_error_rad: f64,
-        position_error_m: f64,
-    ) -> Result<f64, SensorError> {
-        Ok(self
-            .coefficients()
-            .first_order_bound(axis_error_rad, position_error_m)?
+    pub fn exact_bound(&self, axis_error_rad: f64, position_error_m: f64) -> Result<f64, SensorError> {
+        Ok(self.coefficients().first_order_bound(axis_error_rad, position_error_m)?
             + self.second_order_remainder(axis_error_rad, position_error_m)?)
     }
 }
 
 impl InstallationCoefficients {
     /// `axis · δ + position · Δρ` (SPEC §5).
-    pub fn first_order_bound(
-        &self,
-        axis_error_rad: f64,
-        position_error_m: f64,
-    ) -> Result<f64, SensorError> {
+    pub fn first_order_bound(&self, axis_error_rad: f64, position_error_m: f64) -> Result<f64, SensorError> {
         check_non_negative("axis_error_rad", axis_error_rad)?;
         check_non_negative("position_error_m", position_error_m)?;
         Ok(self.axis_mps2_per_rad * axis_error_rad + self.position_mps2_per_m * position_error_m)
@@ -211,11 +175,7 @@ impl InstallationCoefficients {
 }
 
 fn safe_div(budget: f64, coefficient: f64) -> f64 {
-    if coefficient > 0.0 {
-        budget / coefficient
-    } else {
-        f64::INFINITY
-    }
+    if coefficient > 0.0 { budget / coefficient } else { f64::INFINITY }
 }
 
 #[cfg(test)]
@@ -228,9 +188,7 @@ mod tests {
     #[test]
     fn val_paper_example_coefficients_43_and_2048() {
         // SPEC §5: |w_O| = 9.81, |ω| = 32, ε = 0, ρ = 0.01 → 43 δ + 2048 Δρ.
-        let c = InstallationEnvelope::try_new(9.81, 32.0, 0.0, 0.01)
-            .unwrap()
-            .coefficients();
+        let c = InstallationEnvelope::try_new(9.81, 32.0, 0.0, 0.01).unwrap().coefficients();
         // √2 · (9.81 + 2 · 0.01 · 1024) = √2 · 30.29 = 42.836…, the paper's 43.
         assert!((c.axis_mps2_per_rad - std::f64::consts::SQRT_2 * 30.29).abs() < 1e-12);
         assert_eq!(c.axis_mps2_per_rad.round(), 43.0);
@@ -242,9 +200,7 @@ mod tests {
         assert!((c.first_order_bound(0.0, r).unwrap() - 0.01).abs() < 1e-15);
         assert!((r - 0.01 / 2048.0).abs() < 1e-18);
         assert!(c.allowed_axis_error_rad(-1.0).is_err());
-        let still = InstallationEnvelope::try_new(0.0, 0.0, 0.0, 0.01)
-            .unwrap()
-            .coefficients();
+        let still = InstallationEnvelope::try_new(0.0, 0.0, 0.0, 0.01).unwrap().coefficients();
         assert_eq!(still.allowed_position_error_m(0.01).unwrap(), f64::INFINITY);
         assert!(InstallationEnvelope::try_new(f64::NAN, 0.0, 0.0, 0.01).is_err());
     }
@@ -253,23 +209,13 @@ mod tests {
     fn val_first_order_matches_hand_case() {
         // +x sensor (φ = 0, θ = π/2): δe = (0, −δθ, δφ). Under f = (0, 3, 4)
         // with no rotation, δA = −3 δθ + 4 δφ.
-        let el = SensingElement {
-            position_m: Vector3::new(0.01, 0.0, 0.0),
-            axis: Vector3::x(),
-        };
-        let k = ArrayKinematics {
-            f_o_b: Vector3::new(0.0, 3.0, 4.0),
-            ..Default::default()
-        };
+        let el = SensingElement { position_m: Vector3::new(0.01, 0.0, 0.0), axis: Vector3::x() };
+        let k = ArrayKinematics { f_o_b: Vector3::new(0.0, 3.0, 4.0), ..Default::default() };
         let da = installation_deviation_first_order(&el, &k, 1e-3, 2e-3, &Vector3::zeros());
         assert!((da - (-3.0 * 2e-3 + 4.0 * 1e-3)).abs() < 1e-15);
         // Pure spin about z, radial shift δr = (d, 0, 0): δA = −|ω|² d.
-        let k = ArrayKinematics {
-            omega_ib_b: Vector3::new(0.0, 0.0, 10.0),
-            ..Default::default()
-        };
-        let da =
-            installation_deviation_first_order(&el, &k, 0.0, 0.0, &Vector3::new(1e-4, 0.0, 0.0));
+        let k = ArrayKinematics { omega_ib_b: Vector3::new(0.0, 0.0, 10.0), ..Default::default() };
+        let da = installation_deviation_first_order(&el, &k, 0.0, 0.0, &Vector3::new(1e-4, 0.0, 0.0));
         assert!((da + 100.0 * 1e-4).abs() < 1e-15);
     }
 
@@ -307,15 +253,8 @@ mod tests {
                 let d_r = in_ball(&mut rng, d_rho);
                 let exact = installation_deviation_exact(el, &k, d_phi, d_theta, &d_r);
                 let first = installation_deviation_first_order(el, &k, d_phi, d_theta, &d_r);
-                assert!(
-                    exact.abs() <= bound1 + r2 + slack,
-                    "exact {exact} > {bound1} + {r2}"
-                );
-                assert!(
-                    (exact - first).abs() <= r2 + slack,
-                    "remainder {} > {r2}",
-                    (exact - first).abs()
-                );
+                assert!(exact.abs() <= bound1 + r2 + slack, "exact {exact} > {bound1} + {r2}");
+                assert!((exact - first).abs() <= r2 + slack, "remainder {} > {r2}", (exact - first).abs());
                 worst_ratio = worst_ratio.max(exact.abs() / (bound1 + r2));
             }
         }
@@ -334,15 +273,9 @@ mod tests {
             assert!(worst > 0.2, "worst ratio {worst}");
         }
         // Axes off the coordinate planes exercise every term of δe.
-        for g in [
-            ArrayGeometry::six_face_diagonal(0.01).unwrap(),
-            ArrayGeometry::tetrahedron_triads(0.01).unwrap(),
-        ] {
+        for g in [ArrayGeometry::six_face_diagonal(0.01).unwrap(), ArrayGeometry::tetrahedron_triads(0.01).unwrap()] {
             let worst = monte_carlo(&g, 20_000, 0.05, 2e-3, 7);
-            eprintln!(
-                "{} elements, δ = 0.05, Δρ = 2e-3: worst |ΔA| / bound = {worst:.3}",
-                g.len()
-            );
+            eprintln!("{} elements, δ = 0.05, Δρ = 2e-3: worst |ΔA| / bound = {worst:.3}", g.len());
         }
     }
 

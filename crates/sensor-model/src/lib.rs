@@ -12,17 +12,15 @@ pub mod simulator;
 
 pub use error::{GeometryError, SensorError};
 pub use geometry::{
-    ArrayGeometry, ArrayGeometryBuilder, ImuTriad, SensingElement, Triad, angles_from_axis,
-    axis_from_angles,
+    ArrayGeometry, ArrayGeometryBuilder, ImuTriad, SensingElement, Triad, angles_from_axis, axis_from_angles,
 };
 pub use gyro::{GyroAxisErrors, GyroErrorSpec, GyroReading, GyroTriadSimulator};
 pub use installation::{
-    InstallationCoefficients, InstallationEnvelope, axis_change_first_order,
-    installation_deviation_exact, installation_deviation_first_order,
+    InstallationCoefficients, InstallationEnvelope, axis_change_first_order, installation_deviation_exact,
+    installation_deviation_first_order,
 };
 pub use measurement::{ArrayKinematics, design_row, ideal_reading, ideal_readings, unknowns_of};
 pub use observability::{Observability, RankReport, observability};
 pub use simulator::{
-    ArrayReadings, ElementErrors, ErrorSpec, SensorArraySimulator, TriadErrorModel,
-    white_noise_sigma,
+    ArrayReadings, ElementErrors, ErrorSpec, SensorArraySimulator, TriadErrorModel, white_noise_sigma,
 };

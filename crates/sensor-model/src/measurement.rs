@@ -24,11 +24,7 @@ impl ArrayKinematics {
             ("epsilon_b (rad/s²)", &self.epsilon_b),
         ] {
             if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
-                return Err(SensorError::InvalidParameter {
-                    name,
-                    value: *bad,
-                    reason: "kinematics must be finite",
-                });
+                return Err(SensorError::InvalidParameter { name, value: *bad, reason: "kinematics must be finite" });
             }
         }
         Ok(())
@@ -52,17 +48,9 @@ pub fn ideal_reading(element: &SensingElement, k: &ArrayKinematics) -> f64 {
 ///
 /// Errors: `ReadingCount` if `out.len() != geometry.len()`, `InvalidParameter`
 /// if the kinematics are not finite.
-pub fn ideal_readings(
-    geometry: &ArrayGeometry,
-    k: &ArrayKinematics,
-    out: &mut [f64],
-) -> Result<(), SensorError> {
+pub fn ideal_readings(geometry: &ArrayGeometry, k: &ArrayKinematics, out: &mut [f64]) -> Result<(), SensorError> {
     if out.len() != geometry.len() {
-        return Err(SensorError::ReadingCount {
-            what: "reading buffer",
-            expected: geometry.len(),
-            got: out.len(),
-        });
+        return Err(SensorError::ReadingCount { what: "reading buffer", expected: geometry.len(), got: out.len() });
     }
     k.check_finite()?;
     for (a, el) in out.iter_mut().zip(geometry.elements()) {
@@ -74,10 +62,8 @@ pub fn ideal_readings(
 /// Order of the 12 unknowns of the linear form (SPEC §2):
 /// `w_O` (x, y, z), `ε` (x, y, z), then `W = ω ωᵀ` as
 /// `W_xx, W_yy, W_zz, W_xy, W_xz, W_yz`.
-pub const UNKNOWN_NAMES: [&str; 12] = [
-    "w_Ox", "w_Oy", "w_Oz", "eps_x", "eps_y", "eps_z", "W_xx", "W_yy", "W_zz", "W_xy", "W_xz",
-    "W_yz",
-];
+pub const UNKNOWN_NAMES: [&str; 12] =
+    ["w_Ox", "w_Oy", "w_Oz", "eps_x", "eps_y", "eps_z", "W_xx", "W_yy", "W_zz", "W_xy", "W_xz", "W_yz"];
 
 /// Row of the linear measurement form of SPEC §2 for one element:
 /// `A_i = e_iᵀ w_O + (r_i × e_i)ᵀ ε + e_iᵀ (W − tr(W)·I) r_i`, with the
@@ -108,20 +94,7 @@ pub fn design_row(element: &SensingElement) -> [f64; 12] {
 pub fn unknowns_of(k: &ArrayKinematics) -> [f64; 12] {
     let w = &k.omega_ib_b;
     let (f, eps) = (&k.f_o_b, &k.epsilon_b);
-    [
-        f.x,
-        f.y,
-        f.z,
-        eps.x,
-        eps.y,
-        eps.z,
-        w.x * w.x,
-        w.y * w.y,
-        w.z * w.z,
-        w.x * w.y,
-        w.x * w.z,
-        w.y * w.z,
-    ]
+    [f.x, f.y, f.z, eps.x, eps.y, eps.z, w.x * w.x, w.y * w.y, w.z * w.z, w.x * w.y, w.x * w.z, w.y * w.z]
 }
 
 #[cfg(test)]
@@ -137,20 +110,10 @@ mod tests {
         let rho = 0.05;
         let w = 7.0;
         let g = ArrayGeometry::six_radial(rho).unwrap();
-        let k = ArrayKinematics {
-            omega_ib_b: Vector3::new(0.0, 0.0, w),
-            ..Default::default()
-        };
+        let k = ArrayKinematics { omega_ib_b: Vector3::new(0.0, 0.0, w), ..Default::default() };
         let mut a = [0.0; 6];
         ideal_readings(&g, &k, &mut a).unwrap();
-        let expect = [
-            -rho * w * w,
-            -rho * w * w,
-            0.0,
-            -rho * w * w,
-            -rho * w * w,
-            0.0,
-        ];
+        let expect = [-rho * w * w, -rho * w * w, 0.0, -rho * w * w, -rho * w * w, 0.0];
         for (x, y) in a.iter().zip(expect) {
             assert_relative_eq!(*x, y, epsilon = 1e-14);
         }
@@ -172,20 +135,11 @@ mod tests {
 
         // One off-axis element: r = (0, 0.1, 0), e = x, ε = (0, 0, 10):
         // ε × r = (−1, 0, 0) → A = −1.
-        let el = SensingElement {
-            position_m: Vector3::new(0.0, 0.1, 0.0),
-            axis: Vector3::x(),
-        };
-        let k = ArrayKinematics {
-            epsilon_b: Vector3::new(0.0, 0.0, 10.0),
-            ..Default::default()
-        };
+        let el = SensingElement { position_m: Vector3::new(0.0, 0.1, 0.0), axis: Vector3::x() };
+        let k = ArrayKinematics { epsilon_b: Vector3::new(0.0, 0.0, 10.0), ..Default::default() };
         assert_relative_eq!(ideal_reading(&el, &k), -1.0, epsilon = 1e-15);
         // Same element, ω = (1, 1, 0) rad/s: <ω,r><ω,e> − |ω|²<r,e> = 0.1·1 − 0 = 0.1.
-        let k = ArrayKinematics {
-            omega_ib_b: Vector3::new(1.0, 1.0, 0.0),
-            ..Default::default()
-        };
+        let k = ArrayKinematics { omega_ib_b: Vector3::new(1.0, 1.0, 0.0), ..Default::default() };
         assert_relative_eq!(ideal_reading(&el, &k), 0.1, epsilon = 1e-15);
     }
 
@@ -239,20 +193,10 @@ mod tests {
         let mut a = [0.0; 5];
         assert_eq!(
             ideal_readings(&g, &ArrayKinematics::default(), &mut a),
-            Err(SensorError::ReadingCount {
-                what: "reading buffer",
-                expected: 6,
-                got: 5
-            })
+            Err(SensorError::ReadingCount { what: "reading buffer", expected: 6, got: 5 })
         );
         let mut a = [0.0; 6];
-        let k = ArrayKinematics {
-            omega_ib_b: Vector3::new(f64::NAN, 0.0, 0.0),
-            ..Default::default()
-        };
-        assert!(matches!(
-            ideal_readings(&g, &k, &mut a),
-            Err(SensorError::InvalidParameter { .. })
-        ));
+        let k = ArrayKinematics { omega_ib_b: Vector3::new(f64::NAN, 0.0, 0.0), ..Default::default() };
+        assert!(matches!(ideal_readings(&g, &k, &mut a), Err(SensorError::InvalidParameter { .. })));
     }
 }

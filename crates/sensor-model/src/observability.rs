@@ -63,44 +63,25 @@ pub fn observability(geometry: &ArrayGeometry) -> Result<Observability, SensorEr
     let length_scale_m = if r_max > 0.0 { r_max } else { 1.0 };
     let m = DMatrix::from_fn(n, 12, |i, j| {
         let row = design_row(&geometry.elements()[i]);
-        if j < 3 {
-            row[j]
-        } else {
-            row[j] / length_scale_m
-        }
+        if j < 3 { row[j] } else { row[j] / length_scale_m }
     });
     let full = rank_report(m.clone())?;
     let f_and_epsilon = rank_report(m.columns(0, 6).into_owned())?;
-    Ok(Observability {
-        full,
-        f_and_epsilon,
-        length_scale_m,
-    })
+    Ok(Observability { full, f_and_epsilon, length_scale_m })
 }
 
 fn rank_report(m: DMatrix<f64>) -> Result<RankReport, SensorError> {
     let (rows, unknowns) = m.shape();
     let svd = m
         .try_svd(false, false, f64::EPSILON, 10_000)
-        .ok_or(SensorError::Numerical {
-            what: "SVD of the design matrix did not converge",
-        })?;
+        .ok_or(SensorError::Numerical { what: "SVD of the design matrix did not converge" })?;
     let mut singular_values: Vec<f64> = svd.singular_values.iter().copied().collect();
     singular_values.sort_by(|a, b| b.total_cmp(a));
     let s_max = singular_values.first().copied().unwrap_or(0.0);
     let tol = rows.max(unknowns) as f64 * f64::EPSILON * s_max;
     let rank = singular_values.iter().filter(|s| **s > tol).count();
-    let condition_number = if rank == unknowns {
-        s_max / singular_values[unknowns - 1]
-    } else {
-        f64::INFINITY
-    };
-    Ok(RankReport {
-        unknowns,
-        rank,
-        condition_number,
-        singular_values,
-    })
+    let condition_number = if rank == unknowns { s_max / singular_values[unknowns - 1] } else { f64::INFINITY };
+    Ok(RankReport { unknowns, rank, condition_number, singular_values })
 }
 
 #[cfg(test)]
@@ -131,10 +112,7 @@ mod tests {
     #[test]
     fn val_triad_arrays_rank_twelve() {
         for (name, g) in [
-            (
-                "tetrahedron",
-                ArrayGeometry::tetrahedron_triads(0.05).unwrap(),
-            ),
+            ("tetrahedron", ArrayGeometry::tetrahedron_triads(0.05).unwrap()),
             ("cube", ArrayGeometry::cube_corner_triads(0.01).unwrap()),
             ("mimu4444", ArrayGeometry::mimu4444().unwrap()),
         ] {
@@ -166,14 +144,7 @@ mod tests {
     /// Condition number of the `(w_O, ε)` system for one choice of face
     /// diagonals (`signs[k]` picks the diagonal on face `k`).
     fn face_condition(signs: [f64; 6]) -> f64 {
-        let normals = [
-            Vector3::x(),
-            Vector3::y(),
-            Vector3::z(),
-            -Vector3::x(),
-            -Vector3::y(),
-            -Vector3::z(),
-        ];
+        let normals = [Vector3::x(), Vector3::y(), Vector3::z(), -Vector3::x(), -Vector3::y(), -Vector3::z()];
         let elements = normals
             .iter()
             .zip(signs)
@@ -185,10 +156,7 @@ mod tests {
                 SensingElement::try_new(0.02 * n, a + s * b).unwrap()
             })
             .collect();
-        observability(&ArrayGeometry::try_new(elements).unwrap())
-            .unwrap()
-            .f_and_epsilon
-            .condition_number
+        observability(&ArrayGeometry::try_new(elements).unwrap()).unwrap().f_and_epsilon.condition_number
     }
 
     #[test]
@@ -198,29 +166,21 @@ mod tests {
         assert_eq!(o.f_and_epsilon.rank, 6);
         // The scaled 6 × 6 matrix has orthogonal columns of equal norm:
         // condition number 1, the best any geometry can have.
-        assert!(
-            (o.f_and_epsilon.condition_number - 1.0).abs() < 1e-9,
-            "{}",
-            o.f_and_epsilon.condition_number
-        );
+        assert!((o.f_and_epsilon.condition_number - 1.0).abs() < 1e-9, "{}", o.f_and_epsilon.condition_number);
         // Six sensors cannot observe all 12 unknowns.
         assert_eq!(o.full.rank, 6);
         // Enumerate all 2⁶ diagonal choices: none is better conditioned, and
         // every choice that uses the same diagonal on opposite faces is singular.
         let mut best = f64::INFINITY;
         for mask in 0..64u32 {
-            let signs: [f64; 6] =
-                std::array::from_fn(|k| if mask >> k & 1 == 1 { -1.0 } else { 1.0 });
+            let signs: [f64; 6] = std::array::from_fn(|k| if mask >> k & 1 == 1 { -1.0 } else { 1.0 });
             let c = face_condition(signs);
             best = best.min(c);
             if (0..3).all(|k| signs[k] == signs[k + 3]) {
                 assert!(c.is_infinite(), "same diagonals {signs:?} gave {c}");
             }
         }
-        assert!(
-            o.f_and_epsilon.condition_number <= best * (1.0 + 1e-9),
-            "best {best}"
-        );
+        assert!(o.f_and_epsilon.condition_number <= best * (1.0 + 1e-9), "best {best}");
         // FACE_DIAGONALS really are face diagonals of the listed faces.
         for (n, d) in FACE_DIAGONALS {
             let (n, d) = (Vector3::from(n), Vector3::from(d));

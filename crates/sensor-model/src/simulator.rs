@@ -30,16 +30,10 @@ const SAMPLE_STREAM_OFFSET: u64 = 0x9E37_79B9_7F4A_7C15;
 /// convention, σ_Allan(τ) = N/√τ). A datasheet that quotes a one-sided
 /// density behind an anti-alias filter at `f_s / 2` gives `N · √(f_s / 2)`
 /// instead; convert before use.
-pub fn white_noise_sigma(
-    density_per_sqrt_hz: f64,
-    sample_rate_hz: f64,
-) -> Result<f64, SensorError> {
+pub fn white_noise_sigma(density_per_sqrt_hz: f64, sample_rate_hz: f64) -> Result<f64, SensorError> {
     check_non_negative("density_per_sqrt_hz", density_per_sqrt_hz)?;
     check_positive("sample_rate_hz", sample_rate_hz)?;
-    Ok(channel::sigma_from_density(
-        density_per_sqrt_hz,
-        1.0 / sample_rate_hz,
-    ))
+    Ok(channel::sigma_from_density(density_per_sqrt_hz, 1.0 / sample_rate_hz))
 }
 
 /// Statistical description of the errors of every element (readable from
@@ -128,14 +122,8 @@ impl ErrorSpec {
         check_non_negative("bias_mps2", self.bias_mps2)?;
         check_non_negative("scale_ppm", self.scale_ppm)?;
         check_non_negative("cross_axis", self.cross_axis)?;
-        check_non_negative(
-            "noise_density_mps2_per_sqrt_hz",
-            self.noise_density_mps2_per_sqrt_hz,
-        )?;
-        check_non_negative(
-            "bias_random_walk_mps2_per_sqrt_s",
-            self.bias_random_walk_mps2_per_sqrt_s,
-        )?;
+        check_non_negative("noise_density_mps2_per_sqrt_hz", self.noise_density_mps2_per_sqrt_hz)?;
+        check_non_negative("bias_random_walk_mps2_per_sqrt_s", self.bias_random_walk_mps2_per_sqrt_s)?;
         check_non_negative("bounded_mps2", self.bounded_mps2)?;
         check_non_negative("quantization_mps2", self.quantization_mps2)?;
         if let Some(r) = self.range_mps2 {
@@ -191,14 +179,8 @@ impl ElementErrors {
         crate::error::check_finite("scale_factor", self.scale_factor)?;
         crate::error::check_finite("cross_axis[0]", self.cross_axis[0])?;
         crate::error::check_finite("cross_axis[1]", self.cross_axis[1])?;
-        check_non_negative(
-            "noise_density_mps2_per_sqrt_hz",
-            self.noise_density_mps2_per_sqrt_hz,
-        )?;
-        check_non_negative(
-            "bias_random_walk_mps2_per_sqrt_s",
-            self.bias_random_walk_mps2_per_sqrt_s,
-        )?;
+        check_non_negative("noise_density_mps2_per_sqrt_hz", self.noise_density_mps2_per_sqrt_hz)?;
+        check_non_negative("bias_random_walk_mps2_per_sqrt_s", self.bias_random_walk_mps2_per_sqrt_s)?;
         check_non_negative("bounded_mps2", self.bounded_mps2)?;
         check_non_negative("quantization_mps2", self.quantization_mps2)?;
         if let Some(r) = self.range_mps2 {
@@ -238,10 +220,7 @@ pub struct ArrayReadings {
 impl ArrayReadings {
     /// Zeroed buffers for `n` elements.
     pub fn new(n: usize) -> Self {
-        ArrayReadings {
-            values_mps2: vec![0.0; n],
-            saturated: vec![false; n],
-        }
+        ArrayReadings { values_mps2: vec![0.0; n], saturated: vec![false; n] }
     }
 
     /// True if any reading of this sample clipped.
@@ -315,10 +294,7 @@ impl SensorArraySimulator {
             errors.push(ElementErrors {
                 bias_mps2: normal(&mut rng, spec.bias_mps2),
                 scale_factor: normal(&mut rng, spec.scale_ppm * 1e-6),
-                cross_axis: [
-                    normal(&mut rng, spec.cross_axis),
-                    normal(&mut rng, spec.cross_axis),
-                ],
+                cross_axis: [normal(&mut rng, spec.cross_axis), normal(&mut rng, spec.cross_axis)],
                 noise_density_mps2_per_sqrt_hz: spec.noise_density_mps2_per_sqrt_hz,
                 bias_random_walk_mps2_per_sqrt_s: spec.bias_random_walk_mps2_per_sqrt_s,
                 bounded_mps2: spec.bounded_mps2,
@@ -340,26 +316,15 @@ impl SensorArraySimulator {
         seed: u64,
     ) -> Result<Self, SensorError> {
         let n = nominal.len();
-        for (what, got) in [
-            ("actual geometry", actual.len()),
-            ("element errors", errors.len()),
-        ] {
+        for (what, got) in [("actual geometry", actual.len()), ("element errors", errors.len())] {
             if got != n {
-                return Err(SensorError::ReadingCount {
-                    what,
-                    expected: n,
-                    got,
-                });
+                return Err(SensorError::ReadingCount { what, expected: n, got });
             }
         }
         for e in &errors {
             e.validate()?;
         }
-        let sensitivity = errors
-            .iter()
-            .zip(actual.elements())
-            .map(|(e, el)| e.sensitivity(el))
-            .collect();
+        let sensitivity = errors.iter().zip(actual.elements()).map(|(e, el)| e.sensitivity(el)).collect();
         Ok(SensorArraySimulator {
             nominal,
             actual,
@@ -396,21 +361,14 @@ impl SensorArraySimulator {
             .nominal
             .triads()
             .get(triad)
-            .ok_or(SensorError::NoSuchTriad {
-                triad,
-                count: self.nominal.triads().len(),
-            })?;
+            .ok_or(SensorError::NoSuchTriad { triad, count: self.nominal.triads().len() })?;
         let i0 = t.first_element;
         let r = &t.imu.array_from_sensor;
         // k_iᵀ f_array = k_iᵀ R f_sensor, so the sensor-frame row is (Rᵀ k_i)ᵀ.
-        let rows: Vec<_> = (0..3)
-            .map(|j| (r.transpose() * self.sensitivity[i0 + j]).transpose())
-            .collect();
+        let rows: Vec<_> = (0..3).map(|j| (r.transpose() * self.sensitivity[i0 + j]).transpose()).collect();
         Ok(TriadErrorModel {
             sensitivity_sensor: Matrix3::from_rows(&rows),
-            bias_mps2: Vector3::from_fn(|j, _| {
-                self.errors[i0 + j].bias_mps2 + self.rw_state_mps2[i0 + j]
-            }),
+            bias_mps2: Vector3::from_fn(|j, _| self.errors[i0 + j].bias_mps2 + self.rw_state_mps2[i0 + j]),
             actual_positions_m: std::array::from_fn(|j| self.actual.elements()[i0 + j].position_m),
         })
     }
@@ -420,38 +378,20 @@ impl SensorArraySimulator {
     ///
     /// Errors: `dt_s` not finite and positive, non-finite kinematics, or
     /// `out` not sized for this array (use [`ArrayReadings::new`]).
-    pub fn step_into(
-        &mut self,
-        k: &ArrayKinematics,
-        dt_s: f64,
-        out: &mut ArrayReadings,
-    ) -> Result<(), SensorError> {
+    pub fn step_into(&mut self, k: &ArrayKinematics, dt_s: f64, out: &mut ArrayReadings) -> Result<(), SensorError> {
         check_positive("dt_s", dt_s)?;
         k.check_finite()?;
         let n = self.nominal.len();
-        for (what, got) in [
-            ("values_mps2", out.values_mps2.len()),
-            ("saturated", out.saturated.len()),
-        ] {
+        for (what, got) in [("values_mps2", out.values_mps2.len()), ("saturated", out.saturated.len())] {
             if got != n {
-                return Err(SensorError::ReadingCount {
-                    what,
-                    expected: n,
-                    got,
-                });
+                return Err(SensorError::ReadingCount { what, expected: n, got });
             }
         }
         for i in 0..n {
             let el = &self.actual.elements()[i];
             let e = &self.errors[i];
             let clean = self.sensitivity[i].dot(&k.specific_force_at(&el.position_m)) + e.bias_mps2;
-            let (v, sat) = channel::apply(
-                clean,
-                &mut self.rw_state_mps2[i],
-                &e.noise(),
-                dt_s,
-                &mut self.rng,
-            );
+            let (v, sat) = channel::apply(clean, &mut self.rw_state_mps2[i], &e.noise(), dt_s, &mut self.rng);
             out.values_mps2[i] = v;
             out.saturated[i] = sat;
         }
@@ -501,13 +441,7 @@ mod tests {
 
     /// Deviations `reading − ideal` of every element over `samples` samples
     /// at constant kinematics, element-major.
-    fn deviations(
-        spec: &ErrorSpec,
-        g: ArrayGeometry,
-        samples: usize,
-        dt_s: f64,
-        seed: u64,
-    ) -> Vec<Vec<f64>> {
+    fn deviations(spec: &ErrorSpec, g: ArrayGeometry, samples: usize, dt_s: f64, seed: u64) -> Vec<Vec<f64>> {
         let k = moving();
         let mut ideal = vec![0.0; g.len()];
         ideal_readings(&g, &k, &mut ideal).unwrap();
@@ -542,19 +476,13 @@ mod tests {
         // N = 1e-3 (m/s²)/√Hz at 100 Hz → σ = 1e-2 m/s² per sample.
         assert!((white_noise_sigma(1e-3, 100.0).unwrap() - 1e-2).abs() < 1e-17);
         assert!(white_noise_sigma(1e-3, 0.0).is_err());
-        let spec = ErrorSpec {
-            noise_density_mps2_per_sqrt_hz: 1e-3,
-            ..ErrorSpec::ideal()
-        };
+        let spec = ErrorSpec { noise_density_mps2_per_sqrt_hz: 1e-3, ..ErrorSpec::ideal() };
         let n = 100_000;
         for d in deviations(&spec, ArrayGeometry::six_radial(0.05).unwrap(), n, 0.01, 42) {
             let (m, s) = mean_std(&d);
             // 5σ of the estimators: std of the sample std ≈ σ/√(2n) (0.22 %),
             // std of the mean σ/√n.
-            assert!(
-                (s / 1e-2 - 1.0).abs() < 5.0 / (2.0 * n as f64).sqrt(),
-                "std {s}"
-            );
+            assert!((s / 1e-2 - 1.0).abs() < 5.0 / (2.0 * n as f64).sqrt(), "std {s}");
             assert!(m.abs() < 5.0 * 1e-2 / (n as f64).sqrt(), "mean {m}");
         }
     }
@@ -562,10 +490,7 @@ mod tests {
     #[test]
     fn val_bias_scale_cross_axis_appear() {
         // Bias only: every sample is off by exactly the drawn bias.
-        let spec = ErrorSpec {
-            bias_mps2: 0.05,
-            ..ErrorSpec::ideal()
-        };
+        let spec = ErrorSpec { bias_mps2: 0.05, ..ErrorSpec::ideal() };
         let g = ArrayGeometry::cube_corner_triads(0.01).unwrap();
         let sim = SensorArraySimulator::new(g.clone(), &spec, 9).unwrap();
         let dev = deviations(&spec, g, 10, 0.01, 9);
@@ -577,26 +502,15 @@ mod tests {
         }
         // The drawn biases of many elements have σ ≈ 0.05 (5σ of the sample std).
         let many: Vec<_> = (0..2000)
-            .map(|i| SensingElement {
-                position_m: Vector3::new(i as f64 * 1e-3, 0.0, 0.0),
-                axis: Vector3::z(),
-            })
+            .map(|i| SensingElement { position_m: Vector3::new(i as f64 * 1e-3, 0.0, 0.0), axis: Vector3::z() })
             .collect();
-        let sim =
-            SensorArraySimulator::new(ArrayGeometry::try_new(many).unwrap(), &spec, 5).unwrap();
+        let sim = SensorArraySimulator::new(ArrayGeometry::try_new(many).unwrap(), &spec, 5).unwrap();
         let b: Vec<_> = sim.element_errors().iter().map(|e| e.bias_mps2).collect();
         let (_, s) = mean_std(&b);
-        assert!(
-            (s / 0.05 - 1.0).abs() < 5.0 / (2.0f64 * 2000.0).sqrt(),
-            "bias std {s}"
-        );
+        assert!((s / 0.05 - 1.0).abs() < 5.0 / (2.0f64 * 2000.0).sqrt(), "bias std {s}");
 
         // Scale and cross-axis: the reading is <(1+s)e + c_θ e_θ + c_φ e_φ, f>.
-        let spec = ErrorSpec {
-            scale_ppm: 2000.0,
-            cross_axis: 0.01,
-            ..ErrorSpec::ideal()
-        };
+        let spec = ErrorSpec { scale_ppm: 2000.0, cross_axis: 0.01, ..ErrorSpec::ideal() };
         let g = ArrayGeometry::six_face_diagonal(0.02).unwrap();
         let mut sim = SensorArraySimulator::new(g.clone(), &spec, 4).unwrap();
         let r = sim.step(&moving(), 0.01).unwrap();
@@ -604,9 +518,8 @@ mod tests {
             let e = sim.element_errors()[i];
             let f = moving().specific_force_at(&el.position_m);
             let (u, v) = el.tangent_basis();
-            let expect = (1.0 + e.scale_factor) * f.dot(&el.axis)
-                + e.cross_axis[0] * f.dot(&u)
-                + e.cross_axis[1] * f.dot(&v);
+            let expect =
+                (1.0 + e.scale_factor) * f.dot(&el.axis) + e.cross_axis[0] * f.dot(&u) + e.cross_axis[1] * f.dot(&v);
             assert!((r.values_mps2[i] - expect).abs() < 1e-13);
             assert!(e.scale_factor != 0.0 && e.cross_axis[0] != 0.0);
         }
@@ -615,19 +528,13 @@ mod tests {
     #[test]
     fn val_bounded_error_never_exceeds_delta() {
         let delta = 0.003;
-        let spec = ErrorSpec {
-            bounded_mps2: delta,
-            ..ErrorSpec::ideal()
-        };
+        let spec = ErrorSpec { bounded_mps2: delta, ..ErrorSpec::ideal() };
         let n = 100_000;
         for d in deviations(&spec, ArrayGeometry::six_radial(0.01).unwrap(), n, 0.01, 77) {
             // Rounding of reading − ideal: readings ≲ 10 m/s², a few ulp.
             assert!(d.iter().all(|x| x.abs() <= delta + 1e-14));
             let max = d.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-            assert!(
-                max > 0.999 * delta,
-                "uniform error should reach its bound, max {max}"
-            );
+            assert!(max > 0.999 * delta, "uniform error should reach its bound, max {max}");
             // Uniform on [−Δ, Δ]: σ = Δ/√3, kurtosis 1.8, so the sample std
             // has a relative std of √((1.8 − 1)/(4n)) = √(0.2/n); allow 5 of those.
             let (_, s) = mean_std(&d);
@@ -639,50 +546,30 @@ mod tests {
     #[test]
     fn val_random_walk_increments() {
         // K = 1e-3 (m/s²)/√s, dt = 0.01 → increments have σ = 1e-4.
-        let spec = ErrorSpec {
-            bias_random_walk_mps2_per_sqrt_s: 1e-3,
-            ..ErrorSpec::ideal()
-        };
+        let spec = ErrorSpec { bias_random_walk_mps2_per_sqrt_s: 1e-3, ..ErrorSpec::ideal() };
         let n = 50_000;
         for d in deviations(&spec, ArrayGeometry::six_radial(0.01).unwrap(), n, 0.01, 3) {
             let inc: Vec<_> = d.windows(2).map(|w| w[1] - w[0]).collect();
             let (_, s) = mean_std(&inc);
-            assert!(
-                (s / 1e-4 - 1.0).abs() < 5.0 / (2.0 * n as f64).sqrt(),
-                "increment std {s}"
-            );
+            assert!((s / 1e-4 - 1.0).abs() < 5.0 / (2.0 * n as f64).sqrt(), "increment std {s}");
         }
     }
 
     #[test]
     fn val_quantization_and_saturation_flagged() {
-        let spec = ErrorSpec {
-            quantization_mps2: 0.01,
-            range_mps2: Some(10.0),
-            ..ErrorSpec::ideal()
-        };
+        let spec = ErrorSpec { quantization_mps2: 0.01, range_mps2: Some(10.0), ..ErrorSpec::ideal() };
         let g = ArrayGeometry::six_radial(0.01).unwrap();
         let mut sim = SensorArraySimulator::new(g, &spec, 1).unwrap();
-        let k = ArrayKinematics {
-            f_o_b: Vector3::new(20.0, 1.234_567, -5.0),
-            ..Default::default()
-        };
+        let k = ArrayKinematics { f_o_b: Vector3::new(20.0, 1.234_567, -5.0), ..Default::default() };
         let r = sim.step(&k, 0.01).unwrap();
         // e = +x, +y, +z, −x, −y, −z.
         assert_eq!(r.saturated, vec![true, false, false, true, false, false]);
         assert_eq!(r.values_mps2[0], 10.0);
         assert_eq!(r.values_mps2[3], -10.0);
         assert!(r.any_saturated());
-        for (v, ideal) in r
-            .values_mps2
-            .iter()
-            .zip([20.0f64, 1.234_567, -5.0, -20.0, -1.234_567, 5.0])
-        {
+        for (v, ideal) in r.values_mps2.iter().zip([20.0f64, 1.234_567, -5.0, -20.0, -1.234_567, 5.0]) {
             let steps = v / 0.01;
-            assert!(
-                (steps - steps.round()).abs() < 1e-9,
-                "{v} is not a multiple of the LSB"
-            );
+            assert!((steps - steps.round()).abs() < 1e-9, "{v} is not a multiple of the LSB");
             if ideal.abs() < 10.0 {
                 assert!((v - ideal).abs() <= 0.005 + 1e-12);
             }
@@ -695,9 +582,7 @@ mod tests {
         let g = ArrayGeometry::mimu4444().unwrap();
         let run = |seed: u64, spec: &ErrorSpec| {
             let mut sim = SensorArraySimulator::new(g.clone(), spec, seed).unwrap();
-            let v: Vec<_> = (0..200)
-                .map(|_| sim.step(&moving(), 0.016).unwrap())
-                .collect();
+            let v: Vec<_> = (0..200).map(|_| sim.step(&moving(), 0.016).unwrap()).collect();
             (sim.actual().clone(), sim.element_errors().to_vec(), v)
         };
         let spec = ErrorSpec::realistic();
@@ -705,10 +590,7 @@ mod tests {
         assert_eq!(a, run(123, &spec));
         assert_ne!(a.2, run(124, &spec).2);
         // Changing the noise leaves the drawn installation and constants alone.
-        let quieter = ErrorSpec {
-            noise_density_mps2_per_sqrt_hz: 0.0,
-            ..spec.clone()
-        };
+        let quieter = ErrorSpec { noise_density_mps2_per_sqrt_hz: 0.0, ..spec.clone() };
         let b = run(123, &quieter);
         assert_eq!(a.0, b.0);
         assert_eq!(
@@ -720,11 +602,7 @@ mod tests {
     #[test]
     fn val_installation_draws_within_bounds() {
         let (delta, d_rho) = (2e-3, 5e-4);
-        let spec = ErrorSpec {
-            axis_error_rad: delta,
-            position_error_m: d_rho,
-            ..ErrorSpec::ideal()
-        };
+        let spec = ErrorSpec { axis_error_rad: delta, position_error_m: d_rho, ..ErrorSpec::ideal() };
         let g = ArrayGeometry::tetrahedron_triads(0.03).unwrap();
         let sim = SensorArraySimulator::new(g.clone(), &spec, 8).unwrap();
         for (i, (nom, act)) in g.elements().iter().zip(sim.actual().elements()).enumerate() {
@@ -732,16 +610,12 @@ mod tests {
             assert!(d_r.norm() <= d_rho * (1.0 + 1e-12) && d_r.norm() > 0.0);
             // The triad moves as one body.
             let t = g.triads()[g.triad_of_element(i).unwrap()];
-            assert_eq!(
-                act.position_m,
-                sim.actual().elements()[t.first_element].position_m
-            );
+            assert_eq!(act.position_m, sim.actual().elements()[t.first_element].position_m);
             let ((p0, t0), (p1, t1)) = (nom.angles(), act.angles());
             assert!((t1 - t0).abs() <= delta * (1.0 + 1e-9));
             // φ is meaningless on the Y axis; elsewhere its error is bounded too.
             if t0.sin() > 1e-6 {
-                let dp = (p1 - p0 + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
-                    - std::f64::consts::PI;
+                let dp = (p1 - p0 + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
                 assert!(dp.abs() <= delta * (1.0 + 1e-9), "dphi {dp}");
             }
         }
@@ -763,8 +637,7 @@ mod tests {
         let r = sim.step(&moving(), 0.016).unwrap();
         for (t_index, t) in g.triads().iter().enumerate() {
             let m = sim.triad_error_model(t_index).unwrap();
-            let f_sensor =
-                t.imu.array_from_sensor.transpose() * moving().specific_force_at(&t.imu.position_m);
+            let f_sensor = t.imu.array_from_sensor.transpose() * moving().specific_force_at(&t.imu.position_m);
             let y = m.sensitivity_sensor * f_sensor + m.bias_mps2;
             for j in 0..3 {
                 assert!((y[j] - r.values_mps2[t.first_element + j]).abs() < 1e-12);
@@ -772,30 +645,18 @@ mod tests {
             // Near identity: scale 0.1 %, cross-axis 0.5 %, axes 1 mrad (5σ).
             assert!((m.sensitivity_sensor - Matrix3::identity()).abs().max() < 0.05);
         }
-        assert!(matches!(
-            sim.triad_error_model(8),
-            Err(SensorError::NoSuchTriad { triad: 8, count: 8 })
-        ));
+        assert!(matches!(sim.triad_error_model(8), Err(SensorError::NoSuchTriad { triad: 8, count: 8 })));
     }
 
     #[test]
     fn val_bad_input_is_err() {
         let g = ArrayGeometry::six_radial(0.01).unwrap();
-        let bad = ErrorSpec {
-            bias_mps2: -1.0,
-            ..ErrorSpec::ideal()
-        };
+        let bad = ErrorSpec { bias_mps2: -1.0, ..ErrorSpec::ideal() };
         assert!(matches!(
             SensorArraySimulator::new(g.clone(), &bad, 0),
-            Err(SensorError::InvalidParameter {
-                name: "bias_mps2",
-                ..
-            })
+            Err(SensorError::InvalidParameter { name: "bias_mps2", .. })
         ));
-        let bad = ErrorSpec {
-            range_mps2: Some(0.0),
-            ..ErrorSpec::ideal()
-        };
+        let bad = ErrorSpec { range_mps2: Some(0.0), ..ErrorSpec::ideal() };
         assert!(SensorArraySimulator::new(g.clone(), &bad, 0).is_err());
         let mut sim = SensorArraySimulator::new(g.clone(), &ErrorSpec::realistic(), 0).unwrap();
         for dt in [0.0, -0.01, f64::NAN] {
@@ -804,19 +665,12 @@ mod tests {
         let mut short = ArrayReadings::new(5);
         assert!(matches!(
             sim.step_into(&moving(), 0.01, &mut short),
-            Err(SensorError::ReadingCount {
-                expected: 6,
-                got: 5,
-                ..
-            })
+            Err(SensorError::ReadingCount { expected: 6, got: 5, .. })
         ));
         let other = ArrayGeometry::mimu4444().unwrap();
         assert!(matches!(
             SensorArraySimulator::from_parts(g.clone(), other, vec![ElementErrors::ideal(); 6], 0),
-            Err(SensorError::ReadingCount {
-                what: "actual geometry",
-                ..
-            })
+            Err(SensorError::ReadingCount { what: "actual geometry", .. })
         ));
     }
 
@@ -837,21 +691,13 @@ mod tests {
         assert_eq!(spec.range_mps2, Some(156.9));
         assert_eq!(spec.cross_axis, 0.0);
         assert_eq!(spec.quantization_mps2, 0.0);
-        assert!(
-            toml::from_str::<ErrorSpec>("bias_mg = 1.0").is_err(),
-            "unknown fields are rejected"
-        );
-        let back: ErrorSpec =
-            toml::from_str(&toml::to_string(&ErrorSpec::realistic()).unwrap()).unwrap();
+        assert!(toml::from_str::<ErrorSpec>("bias_mg = 1.0").is_err(), "unknown fields are rejected");
+        let back: ErrorSpec = toml::from_str(&toml::to_string(&ErrorSpec::realistic()).unwrap()).unwrap();
         assert_eq!(back, ErrorSpec::realistic());
         assert_eq!(toml::from_str::<ErrorSpec>("").unwrap(), ErrorSpec::ideal());
         // The README's example block parses and lists every field.
         let readme = include_str!("../README.md");
-        let block = readme
-            .split("```toml")
-            .nth(1)
-            .and_then(|b| b.split("```").next())
-            .unwrap();
+        let block = readme.split("```toml").nth(1).and_then(|b| b.split("```").next()).unwrap();
         let spec: ErrorSpec = toml::from_str(block).unwrap();
         spec.validate().unwrap();
         let table: toml::Table = toml::from_str(block).unwrap();

@@ -8,9 +8,7 @@ fn bench(c: &mut Criterion) {
     for &name in Scenario::names() {
         let scenario = Scenario::named(name).expect("built-in");
         let traj = Trajectory::try_new(&scenario).expect("valid defaults");
-        c.bench_function(&format!("state_at/{name}"), |b| {
-            b.iter(|| traj.state_at(black_box(1.234)))
-        });
+        c.bench_function(&format!("state_at/{name}"), |b| b.iter(|| traj.state_at(black_box(1.234))));
         c.bench_function(&format!("increment_100hz/{name}"), |b| {
             b.iter(|| traj.increment(black_box(1.23), black_box(1.24)))
         });

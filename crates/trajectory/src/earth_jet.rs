@@ -5,16 +5,14 @@
 //! rounding; `val_earth_jets_match_navigation` keeps the two in step.
 
 use abins_navigation::earth::{
-    A_M, B_M, E2, FLATTENING, GAMMA_EQUATOR_MPS2, GAMMA_POLE_MPS2, GM_M3PS2, GravityModel,
-    OMEGA_IE_RADPS,
+    A_M, B_M, E2, FLATTENING, GAMMA_EQUATOR_MPS2, GAMMA_POLE_MPS2, GM_M3PS2, GravityModel, OMEGA_IE_RADPS,
 };
 
 use crate::jet::{JVec3, Jet};
 
 // The navigation crate keeps these two private; the same constant
 // expressions give bit-identical values.
-const SOMIGLIANA_K: f64 =
-    (B_M * GAMMA_POLE_MPS2 - A_M * GAMMA_EQUATOR_MPS2) / (A_M * GAMMA_EQUATOR_MPS2);
+const SOMIGLIANA_K: f64 = (B_M * GAMMA_POLE_MPS2 - A_M * GAMMA_EQUATOR_MPS2) / (A_M * GAMMA_EQUATOR_MPS2);
 const M_RATIO: f64 = OMEGA_IE_RADPS * OMEGA_IE_RADPS * A_M * A_M * B_M / GM_M3PS2;
 
 /// Meridian and prime-vertical radii `(R_N, R_E)` of a latitude jet.
@@ -31,11 +29,7 @@ pub(crate) fn radii(lat: Jet) -> (Jet, Jet) {
 #[inline]
 pub(crate) fn earth_rate_n(lat: Jet) -> JVec3 {
     let (s, c) = lat.sin_cos();
-    [
-        c * OMEGA_IE_RADPS,
-        Jet::constant(0.0),
-        -(s * OMEGA_IE_RADPS),
-    ]
+    [c * OMEGA_IE_RADPS, Jet::constant(0.0), -(s * OMEGA_IE_RADPS)]
 }
 
 /// `ω_en^n` for latitude, height and NED velocity jets, given the radii.
@@ -44,11 +38,7 @@ pub(crate) fn transport_rate_n(lat: Jet, alt: Jet, v_n: &JVec3, radii: (Jet, Jet
     let (rn, re) = radii;
     let re_h = re + alt;
     let rn_h = rn + alt;
-    [
-        v_n[1] / re_h,
-        -(v_n[0] / rn_h),
-        -(v_n[1] * lat.tan() / re_h),
-    ]
+    [v_n[1] / re_h, -(v_n[0] / rn_h), -(v_n[1] * lat.tan() / re_h)]
 }
 
 /// `g_n` (NED) for latitude and height jets.
@@ -56,12 +46,10 @@ pub(crate) fn transport_rate_n(lat: Jet, alt: Jet, v_n: &JVec3, radii: (Jet, Jet
 pub(crate) fn gravity_n(model: GravityModel, lat: Jet, alt: Jet) -> JVec3 {
     let s = lat.sin();
     let sin2 = s * s;
-    let surface =
-        (sin2 * SOMIGLIANA_K + 1.0) * GAMMA_EQUATOR_MPS2 / (Jet::constant(1.0) - sin2 * E2).sqrt();
+    let surface = (sin2 * SOMIGLIANA_K + 1.0) * GAMMA_EQUATOR_MPS2 / (Jet::constant(1.0) - sin2 * E2).sqrt();
     let g = match model {
         GravityModel::Wgs84 => {
-            let linear = (Jet::constant(1.0 + FLATTENING + M_RATIO) - sin2 * (2.0 * FLATTENING))
-                * (2.0 / A_M);
+            let linear = (Jet::constant(1.0 + FLATTENING + M_RATIO) - sin2 * (2.0 * FLATTENING)) * (2.0 / A_M);
             surface * (Jet::constant(1.0) - linear * alt + alt * alt * 3.0 / (A_M * A_M))
         }
         GravityModel::LinearHeight => surface * (Jet::constant(1.0) - alt * 2.0 / A_M),
@@ -126,11 +114,7 @@ mod tests {
         let x = 1.0 - E2 * lat.sin().powi(2);
         let expected = re.value() * E2 * lat.sin() * lat.cos() / x;
         assert_relative_eq!(re.deriv(1), expected, max_relative = 1e-13);
-        let g = gravity_n(
-            GravityModel::LinearHeight,
-            Jet::constant(lat),
-            Jet::variable(0.0),
-        );
+        let g = gravity_n(GravityModel::LinearHeight, Jet::constant(lat), Jet::variable(0.0));
         let g0 = GravityModel::LinearHeight.gravity_mps2(lat, 0.0);
         assert_relative_eq!(g[2].deriv(1), -2.0 * g0 / A_M, max_relative = 1e-13);
     }

@@ -320,11 +320,7 @@ pub(crate) type JVec3 = [Jet; 3];
 /// `a × b` for jet vectors.
 #[inline]
 pub(crate) fn cross(a: &JVec3, b: &JVec3) -> JVec3 {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
 
 /// A quaternion `w + x i + y j + z k` with jet components (Hamilton
@@ -343,12 +339,7 @@ impl JQuat {
     pub(crate) fn rot_x(angle: Jet) -> Self {
         let (s, c) = (angle * 0.5).sin_cos();
         let z = Jet::constant(0.0);
-        JQuat {
-            w: c,
-            x: s,
-            y: z,
-            z,
-        }
+        JQuat { w: c, x: s, y: z, z }
     }
 
     /// Rotation by `angle` about y.
@@ -356,12 +347,7 @@ impl JQuat {
     pub(crate) fn rot_y(angle: Jet) -> Self {
         let (s, c) = (angle * 0.5).sin_cos();
         let z = Jet::constant(0.0);
-        JQuat {
-            w: c,
-            x: z,
-            y: s,
-            z,
-        }
+        JQuat { w: c, x: z, y: s, z }
     }
 
     /// Rotation by `angle` about z.
@@ -369,32 +355,20 @@ impl JQuat {
     pub(crate) fn rot_z(angle: Jet) -> Self {
         let (s, c) = (angle * 0.5).sin_cos();
         let z = Jet::constant(0.0);
-        JQuat {
-            w: c,
-            x: z,
-            y: z,
-            z: s,
-        }
+        JQuat { w: c, x: z, y: z, z: s }
     }
 
     /// `C_b^n = Rz(ψ) Ry(θ) Rx(φ)` as `q_z ⊗ q_y ⊗ q_x` (DEVELOPERS.md
     /// convention).
     #[inline]
     pub(crate) fn from_euler(roll: Jet, pitch: Jet, heading: Jet) -> Self {
-        JQuat::rot_z(heading)
-            .mul(&JQuat::rot_y(pitch))
-            .mul(&JQuat::rot_x(roll))
+        JQuat::rot_z(heading).mul(&JQuat::rot_y(pitch)).mul(&JQuat::rot_x(roll))
     }
 
     /// A constant quaternion.
     #[inline]
     pub(crate) fn constant(q: &nalgebra::UnitQuaternion<f64>) -> Self {
-        JQuat {
-            w: Jet::constant(q.w),
-            x: Jet::constant(q.i),
-            y: Jet::constant(q.j),
-            z: Jet::constant(q.k),
-        }
+        JQuat { w: Jet::constant(q.w), x: Jet::constant(q.i), y: Jet::constant(q.j), z: Jet::constant(q.k) }
     }
 
     /// Hamilton product `self ⊗ r`.
@@ -412,23 +386,13 @@ impl JQuat {
     /// Conjugate.
     #[inline]
     pub(crate) fn conj(&self) -> JQuat {
-        JQuat {
-            w: self.w,
-            x: -self.x,
-            y: -self.y,
-            z: -self.z,
-        }
+        JQuat { w: self.w, x: -self.x, y: -self.y, z: -self.z }
     }
 
     /// Component-wise time derivative (one order less valid).
     #[inline]
     pub(crate) fn derivative(&self) -> JQuat {
-        JQuat {
-            w: self.w.derivative(),
-            x: self.x.derivative(),
-            y: self.y.derivative(),
-            z: self.z.derivative(),
-        }
+        JQuat { w: self.w.derivative(), x: self.x.derivative(), y: self.y.derivative(), z: self.z.derivative() }
     }
 
     /// Body rate relative to the reference frame, `ω^b = 2 vec(q* ⊗ q̇)`,
@@ -491,22 +455,10 @@ mod tests {
         let u = Jet::variable(t) * a + b;
         let x = a * t + b;
         let (s, c) = (x.sin(), x.cos());
-        assert_derivs(
-            u.sin(),
-            [s, a * c, -a * a * s, -a.powi(3) * c, a.powi(4) * s],
-            1e-14,
-        );
-        assert_derivs(
-            u.cos(),
-            [c, -a * s, -a * a * c, a.powi(3) * s, a.powi(4) * c],
-            1e-14,
-        );
+        assert_derivs(u.sin(), [s, a * c, -a * a * s, -a.powi(3) * c, a.powi(4) * s], 1e-14);
+        assert_derivs(u.cos(), [c, -a * s, -a * a * c, a.powi(3) * s, a.powi(4) * c], 1e-14);
         let e = x.exp();
-        assert_derivs(
-            u.exp(),
-            [e, a * e, a * a * e, a.powi(3) * e, a.powi(4) * e],
-            1e-14,
-        );
+        assert_derivs(u.exp(), [e, a * e, a * a * e, a.powi(3) * e, a.powi(4) * e], 1e-14);
     }
 
     #[test]
@@ -516,13 +468,7 @@ mod tests {
         let j = Jet::variable(t).sqrt();
         assert_derivs(
             j,
-            [
-                t.sqrt(),
-                0.5 / t.sqrt(),
-                -0.25 * t.powf(-1.5),
-                0.375 * t.powf(-2.5),
-                -15.0 / 16.0 * t.powf(-3.5),
-            ],
+            [t.sqrt(), 0.5 / t.sqrt(), -0.25 * t.powf(-1.5), 0.375 * t.powf(-2.5), -15.0 / 16.0 * t.powf(-3.5)],
             1e-14,
         );
         // 1/t: (-1)^k k! t^-(k+1).
@@ -535,13 +481,7 @@ mod tests {
         let s = 1.0 + tt * tt;
         assert_derivs(
             Jet::variable(x).tan(),
-            [
-                tt,
-                s,
-                2.0 * tt * s,
-                s * (2.0 + 6.0 * tt * tt),
-                s * (16.0 * tt + 24.0 * tt.powi(3)),
-            ],
+            [tt, s, 2.0 * tt * s, s * (2.0 + 6.0 * tt * tt), s * (16.0 * tt + 24.0 * tt.powi(3))],
             1e-13,
         );
     }
@@ -579,17 +519,7 @@ mod tests {
         let t = 1.3f64;
         let v = Jet::variable(t);
         let p = v * v * v * (v * v);
-        assert_derivs(
-            p,
-            [
-                t.powi(5),
-                5.0 * t.powi(4),
-                20.0 * t.powi(3),
-                60.0 * t * t,
-                120.0 * t,
-            ],
-            1e-13,
-        );
+        assert_derivs(p, [t.powi(5), 5.0 * t.powi(4), 20.0 * t.powi(3), 60.0 * t * t, 120.0 * t], 1e-13);
         let d = p.derivative();
         for k in 0..ORDER {
             assert_relative_eq!(d.deriv(k), p.deriv(k + 1), max_relative = 1e-14);

@@ -9,8 +9,8 @@ mod trajectory;
 
 pub use error::TrajectoryError;
 pub use scenario::{
-    ConingParams, Scenario, SineVelocityParams, SpinningProjectileParams, StationaryParams,
-    TumblingParams, TurningVehicleParams,
+    ConingParams, Scenario, SineVelocityParams, SpinningProjectileParams, StationaryParams, TumblingParams,
+    TurningVehicleParams,
 };
 pub use trajectory::{Increment, Trajectory, TruthState};
 

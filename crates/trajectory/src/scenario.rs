@@ -41,14 +41,7 @@ pub enum Scenario {
     Tumbling(TumblingParams),
 }
 
-const NAMES: &[&str] = &[
-    "stationary",
-    "sine-velocity",
-    "spinning-projectile",
-    "coning",
-    "turning-vehicle",
-    "tumbling",
-];
+const NAMES: &[&str] = &["stationary", "sine-velocity", "spinning-projectile", "coning", "turning-vehicle", "tumbling"];
 
 impl Scenario {
     /// The built-in scenario `name` (one of [`Scenario::names`]) with
@@ -57,9 +50,7 @@ impl Scenario {
         Some(match name {
             "stationary" => Scenario::Stationary(StationaryParams::default()),
             "sine-velocity" => Scenario::SineVelocity(SineVelocityParams::default()),
-            "spinning-projectile" => {
-                Scenario::SpinningProjectile(SpinningProjectileParams::default())
-            }
+            "spinning-projectile" => Scenario::SpinningProjectile(SpinningProjectileParams::default()),
             "coning" => Scenario::Coning(ConingParams::default()),
             "turning-vehicle" => Scenario::TurningVehicle(TurningVehicleParams::default()),
             "tumbling" => Scenario::Tumbling(TumblingParams::default()),
@@ -70,10 +61,8 @@ impl Scenario {
     /// Like [`Scenario::named`], but an unknown name is an error listing
     /// the known ones (convenient for a CLI).
     pub fn try_named(name: &str) -> Result<Scenario, TrajectoryError> {
-        Scenario::named(name).ok_or_else(|| TrajectoryError::UnknownScenario {
-            name: name.to_owned(),
-            known: NAMES.join(", "),
-        })
+        Scenario::named(name)
+            .ok_or_else(|| TrajectoryError::UnknownScenario { name: name.to_owned(), known: NAMES.join(", ") })
     }
 
     /// Names of the built-in scenarios, as used by `kind` in TOML.
@@ -450,13 +439,9 @@ mod tests {
 
     #[test]
     fn val_toml_defaults_and_overrides() {
-        let s = Scenario::from_toml_str(
-            "kind = \"coning\"\nhalf_angle_deg = 2.5\ngravity_model = \"linear-height\"\n",
-        )
-        .unwrap();
-        let Scenario::Coning(p) = s else {
-            panic!("wrong kind")
-        };
+        let s = Scenario::from_toml_str("kind = \"coning\"\nhalf_angle_deg = 2.5\ngravity_model = \"linear-height\"\n")
+            .unwrap();
+        let Scenario::Coning(p) = s else { panic!("wrong kind") };
         assert_eq!(p.half_angle_deg, 2.5);
         assert_eq!(p.frequency_hz, ConingParams::default().frequency_hz);
         assert_eq!(p.gravity_model, GravityModel::LinearHeight);
@@ -472,8 +457,7 @@ mod tests {
         assert!(err.to_string().contains("kind"), "{err}");
         // serde's internally tagged enums buffer the table, so toml cannot
         // point at the key; the message still names the bad value.
-        let err =
-            Scenario::from_toml_str("kind = \"stationary\"\nlat0_deg = \"north\"\n").unwrap_err();
+        let err = Scenario::from_toml_str("kind = \"stationary\"\nlat0_deg = \"north\"\n").unwrap_err();
         assert!(err.to_string().contains("north"), "{err}");
     }
 }

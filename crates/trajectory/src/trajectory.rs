@@ -10,8 +10,8 @@ use crate::TrajectoryError;
 use crate::earth_jet;
 use crate::jet::{JQuat, JVec3, Jet, cross};
 use crate::scenario::{
-    ConingParams, Scenario, SineVelocityParams, SpinningProjectileParams, StationaryParams,
-    TumblingParams, TurningVehicleParams,
+    ConingParams, Scenario, SineVelocityParams, SpinningProjectileParams, StationaryParams, TumblingParams,
+    TurningVehicleParams,
 };
 
 /// The exact kinematic state at one instant (SI, frames as in the crate
@@ -44,6 +44,20 @@ pub struct TruthState {
     /// Specific force at the body origin in body axes, m/s² (the paper's
     /// apparent acceleration `w_O`).
     pub f_b: Vector3<f64>,
+}
+
+impl TruthState {
+    /// The position, velocity and attitude part, as the navigation stage holds it.
+    pub fn nav_state(&self) -> abins_navigation::NavState {
+        abins_navigation::NavState {
+            time_s: self.time_s,
+            lat_rad: self.lat_rad,
+            lon_rad: self.lon_rad,
+            alt_m: self.alt_m,
+            v_n: self.v_n,
+            q_nb: self.q_nb,
+        }
+    }
 }
 
 /// Ideal integrating-sensor output over `[time_s − dt_s, time_s]`.
@@ -189,29 +203,12 @@ struct Check;
 
 impl Check {
     fn finite(field: &'static str, value: f64) -> Result<f64, TrajectoryError> {
-        if value.is_finite() {
-            Ok(value)
-        } else {
-            Err(TrajectoryError::NonFinite { field, value })
-        }
+        if value.is_finite() { Ok(value) } else { Err(TrajectoryError::NonFinite { field, value }) }
     }
 
-    fn range(
-        field: &'static str,
-        value: f64,
-        ok: bool,
-        allowed: &'static str,
-    ) -> Result<f64, TrajectoryError> {
+    fn range(field: &'static str, value: f64, ok: bool, allowed: &'static str) -> Result<f64, TrajectoryError> {
         Check::finite(field, value)?;
-        if ok {
-            Ok(value)
-        } else {
-            Err(TrajectoryError::OutOfRange {
-                field,
-                value,
-                allowed,
-            })
-        }
+        if ok { Ok(value) } else { Err(TrajectoryError::OutOfRange { field, value, allowed }) }
     }
 
     fn positive(field: &'static str, value: f64) -> Result<f64, TrajectoryError> {
@@ -223,19 +220,9 @@ impl Check {
     }
 
     fn site(lat_deg: f64, lon_deg: f64, alt_m: f64) -> Result<Origin, TrajectoryError> {
-        let lat = Check::range(
-            "lat0_deg",
-            lat_deg,
-            lat_deg.abs() < 90.0,
-            "strictly between -90 and 90",
-        )?;
+        let lat = Check::range("lat0_deg", lat_deg, lat_deg.abs() < 90.0, "strictly between -90 and 90")?;
         let lon = Check::finite("lon0_deg", lon_deg)?;
-        let h = Check::range(
-            "alt0_m",
-            alt_m,
-            (-1.0e4..=1.0e6).contains(&alt_m),
-            "between -10 km and 1000 km",
-        )?;
+        let h = Check::range("alt0_m", alt_m, (-1.0e4..=1.0e6).contains(&alt_m), "between -10 km and 1000 km")?;
         let (lat, lon) = (lat.to_radians(), lon.to_radians());
         let r = earth::Radii::at(lat);
         Ok(Origin {
@@ -311,15 +298,7 @@ impl Trajectory {
     fn stationary(p: &StationaryParams, scenario: &Scenario) -> Result<Self, TrajectoryError> {
         let origin = Check::site(p.lat0_deg, p.lon0_deg, p.alt0_m)?;
         let q = euler_deg(p.roll_deg, p.pitch_deg, p.heading_deg)?;
-        Trajectory::build(
-            scenario,
-            Motion::Stationary { q },
-            origin,
-            p.duration_s,
-            p.gravity_model,
-            0.0,
-            0.0,
-        )
+        Trajectory::build(scenario, Motion::Stationary { q }, origin, p.duration_s, p.gravity_model, 0.0, 0.0)
     }
 
     fn sine_velocity(p: &SineVelocityParams, scenario: &Scenario) -> Result<Self, TrajectoryError> {
@@ -359,12 +338,7 @@ impl Trajectory {
         let rate_scale = omega * (1.0 + amp_norm / min_speed);
         Trajectory::build(
             scenario,
-            Motion::SineVelocity {
-                mean,
-                amp,
-                omega,
-                phase,
-            },
+            Motion::SineVelocity { mean, amp, omega, phase },
             origin,
             duration,
             p.gravity_model,
@@ -373,10 +347,7 @@ impl Trajectory {
         )
     }
 
-    fn spinning(
-        p: &SpinningProjectileParams,
-        scenario: &Scenario,
-    ) -> Result<Self, TrajectoryError> {
+    fn spinning(p: &SpinningProjectileParams, scenario: &Scenario) -> Result<Self, TrajectoryError> {
         let origin = Check::site(p.lat0_deg, p.lon0_deg, p.alt0_m)?;
         let speed = Check::non_negative("speed_mps", p.speed_mps)?;
         let spin = TAU * Check::finite("spin_rate_hz", p.spin_rate_hz)?;
@@ -385,23 +356,11 @@ impl Trajectory {
         let pitch_omega = TAU * Check::non_negative("pitch_frequency_hz", p.pitch_frequency_hz)?;
         let heading0 = Check::finite("heading0_deg", p.heading0_deg)?.to_radians();
         let heading_rate = Check::finite("heading_rate_dps", p.heading_rate_dps)?.to_radians();
-        let v_n = [
-            speed * pitch0.cos() * heading0.cos(),
-            speed * pitch0.cos() * heading0.sin(),
-            -speed * pitch0.sin(),
-        ];
+        let v_n = [speed * pitch0.cos() * heading0.cos(), speed * pitch0.cos() * heading0.sin(), -speed * pitch0.sin()];
         let rate_scale = spin.abs() + pitch_omega * (1.0 + pitch_amp.abs()) + heading_rate.abs();
         Trajectory::build(
             scenario,
-            Motion::Spinning {
-                v_n,
-                spin,
-                pitch0,
-                pitch_amp,
-                pitch_omega,
-                heading0,
-                heading_rate,
-            },
+            Motion::Spinning { v_n, spin, pitch0, pitch_amp, pitch_omega, heading0, heading_rate },
             origin,
             p.duration_s,
             p.gravity_model,
@@ -412,13 +371,9 @@ impl Trajectory {
 
     fn coning(p: &ConingParams, scenario: &Scenario) -> Result<Self, TrajectoryError> {
         let origin = Check::site(p.lat0_deg, p.lon0_deg, p.alt0_m)?;
-        let beta = Check::range(
-            "half_angle_deg",
-            p.half_angle_deg,
-            (0.0..90.0).contains(&p.half_angle_deg),
-            "in [0, 90)",
-        )?
-        .to_radians();
+        let beta =
+            Check::range("half_angle_deg", p.half_angle_deg, (0.0..90.0).contains(&p.half_angle_deg), "in [0, 90)")?
+                .to_radians();
         let omega = TAU * Check::positive("frequency_hz", p.frequency_hz)?;
         let q0 = euler_deg(p.roll_deg, p.pitch_deg, p.heading_deg)?;
         Trajectory::build(
@@ -458,23 +413,11 @@ impl Trajectory {
         let v_max = v0.max(v1);
         // Heading oscillates at v k with rate up to v A k²; the ramp and
         // hills add their own time scales.
-        let position_scale =
-            v_max * wavenumber * (1.0 + amp.abs() * wavenumber) + 1.0 / tau + hill_omega;
+        let position_scale = v_max * wavenumber * (1.0 + amp.abs() * wavenumber) + 1.0 / tau + hill_omega;
         let (sin_track, cos_track) = track.sin_cos();
         Trajectory::build(
             scenario,
-            Motion::Turning {
-                sin_track,
-                cos_track,
-                v0,
-                v1,
-                tau,
-                amp,
-                wavenumber,
-                bank_gain,
-                hill_amp,
-                hill_omega,
-            },
+            Motion::Turning { sin_track, cos_track, v0, v1, tau, amp, wavenumber, bank_gain, hill_amp, hill_omega },
             origin,
             p.duration_s,
             p.gravity_model,
@@ -490,18 +433,12 @@ impl Trajectory {
             Check::finite("pitch_rate_dps", p.pitch_rate_dps)?.to_radians(),
             Check::finite("heading_rate_dps", p.heading_rate_dps)?.to_radians(),
         ];
-        let wobble_amp =
-            Check::finite("wobble_amplitude_deg", p.wobble_amplitude_deg)?.to_radians();
+        let wobble_amp = Check::finite("wobble_amplitude_deg", p.wobble_amplitude_deg)?.to_radians();
         let wobble_omega = TAU * Check::non_negative("wobble_frequency_hz", p.wobble_frequency_hz)?;
-        let rate_scale = rates.iter().map(|r| r.abs()).sum::<f64>()
-            + wobble_omega * (1.0 + 3.0 * wobble_amp.abs());
+        let rate_scale = rates.iter().map(|r| r.abs()).sum::<f64>() + wobble_omega * (1.0 + 3.0 * wobble_amp.abs());
         Trajectory::build(
             scenario,
-            Motion::Tumbling {
-                rates,
-                wobble_amp,
-                wobble_omega,
-            },
+            Motion::Tumbling { rates, wobble_amp, wobble_omega },
             origin,
             p.duration_s,
             p.gravity_model,
@@ -534,30 +471,12 @@ impl Trajectory {
     fn displacement(&self, t: Jet) -> Option<JVec3> {
         match self.motion {
             Motion::Stationary { .. } | Motion::Coning { .. } | Motion::Tumbling { .. } => None,
-            Motion::SineVelocity {
-                mean,
-                amp,
-                omega,
-                phase,
-            } => Some(std::array::from_fn(|i| {
+            Motion::SineVelocity { mean, amp, omega, phase } => Some(std::array::from_fn(|i| {
                 // ∫₀ᵗ (m + A sin(ωs + φ)) ds = m t + A/ω (cos φ − cos(ωt + φ)).
-                t * mean[i]
-                    + (Jet::constant(phase[i].cos()) - (t * omega + phase[i]).cos())
-                        * (amp[i] / omega)
+                t * mean[i] + (Jet::constant(phase[i].cos()) - (t * omega + phase[i]).cos()) * (amp[i] / omega)
             })),
             Motion::Spinning { v_n, .. } => Some([t * v_n[0], t * v_n[1], t * v_n[2]]),
-            Motion::Turning {
-                sin_track,
-                cos_track,
-                v0,
-                v1,
-                tau,
-                amp,
-                wavenumber,
-                hill_amp,
-                hill_omega,
-                ..
-            } => {
+            Motion::Turning { sin_track, cos_track, v0, v1, tau, amp, wavenumber, hill_amp, hill_omega, .. } => {
                 let ramp = Jet::constant(1.0) - (t * (-1.0 / tau)).exp();
                 let x = t * v1 - ramp * ((v1 - v0) * tau);
                 let y = (x * wavenumber).sin() * amp;
@@ -583,15 +502,7 @@ impl Trajectory {
                 let pitch = v_n[2].atan2(vh);
                 JQuat::from_euler(Jet::constant(0.0), pitch, heading)
             }
-            Motion::Spinning {
-                spin,
-                pitch0,
-                pitch_amp,
-                pitch_omega,
-                heading0,
-                heading_rate,
-                ..
-            } => {
+            Motion::Spinning { spin, pitch0, pitch_amp, pitch_omega, heading0, heading_rate, .. } => {
                 let roll = t * spin;
                 let pitch = (t * pitch_omega).sin() * pitch_amp + pitch0;
                 let heading = t * heading_rate + heading0;
@@ -612,11 +523,7 @@ impl Trajectory {
                 let roll = (vh * heading_rate * (bank_gain / BANK_G_MPS2)).atan();
                 JQuat::from_euler(roll, pitch, heading)
             }
-            Motion::Tumbling {
-                rates,
-                wobble_amp,
-                wobble_omega,
-            } => {
+            Motion::Tumbling { rates, wobble_amp, wobble_omega } => {
                 let w = t * wobble_omega;
                 let angle = |i: usize| t * rates[i] + (w + i as f64 * TAU / 3.0).sin() * wobble_amp;
                 JQuat::from_euler(angle(0), angle(1), angle(2))
@@ -629,16 +536,8 @@ impl Trajectory {
     fn position(&self, t: Jet) -> (Jet, Jet, Jet) {
         let o = &self.origin;
         match self.displacement(t) {
-            None => (
-                Jet::constant(o.lat0),
-                Jet::constant(o.lon0),
-                Jet::constant(o.h0),
-            ),
-            Some(s) => (
-                s[0] / o.north_radius + o.lat0,
-                s[1] / o.east_radius + o.lon0,
-                Jet::constant(o.h0) - s[2],
-            ),
+            None => (Jet::constant(o.lat0), Jet::constant(o.lon0), Jet::constant(o.h0)),
+            Some(s) => (s[0] / o.north_radius + o.lat0, s[1] / o.east_radius + o.lon0, Jet::constant(o.h0) - s[2]),
         }
     }
 
@@ -657,11 +556,7 @@ impl Trajectory {
         let (rn, re) = radii;
         // Velocity from the position, so the two agree exactly (valid to
         // order 3 from position jets valid to order 4).
-        let v_n: JVec3 = [
-            (rn + h) * lat.derivative(),
-            (re + h) * lat.cos() * lon.derivative(),
-            -h.derivative(),
-        ];
+        let v_n: JVec3 = [(rn + h) * lat.derivative(), (re + h) * lat.cos() * lon.derivative(), -h.derivative()];
         let q = self.attitude(t, &v_n);
         let omega_nb_b = q.body_rate();
 
@@ -677,12 +572,7 @@ impl Trajectory {
         let g = earth_jet::gravity_n(self.gravity, lat, h);
         let f_n = Vector3::from_fn(|i, _| a_n[i].value() + coriolis[i].value() - g[i].value());
 
-        let q_nb = UnitQuaternion::new_normalize(Quaternion::new(
-            q.w.value(),
-            q.x.value(),
-            q.y.value(),
-            q.z.value(),
-        ));
+        let q_nb = UnitQuaternion::new_normalize(Quaternion::new(q.w.value(), q.x.value(), q.y.value(), q.z.value()));
         let value = |v: &JVec3| Vector3::new(v[0].value(), v[1].value(), v[2].value());
         let rate = |v: &JVec3| Vector3::new(v[0].deriv(1), v[1].deriv(1), v[2].deriv(1));
         (
@@ -716,12 +606,7 @@ impl Trajectory {
         let panels = (dt.abs() * self.rate_scale_radps / MAX_PANEL_ROTATION_RAD).ceil();
         if !panels.is_finite() {
             let nan = Vector3::repeat(f64::NAN);
-            return Increment {
-                time_s: t1_s,
-                dt_s: dt,
-                dtheta_b: nan,
-                dv_b: nan,
-            };
+            return Increment { time_s: t1_s, dt_s: dt, dtheta_b: nan, dv_b: nan };
         }
         let panels = (panels as usize).max(1);
         let (nodes, weights) = &*GAUSS_LEGENDRE_8;
@@ -742,12 +627,7 @@ impl Trajectory {
             dtheta += pw * half;
             dv += pf * half;
         }
-        Increment {
-            time_s: t1_s,
-            dt_s: dt,
-            dtheta_b: dtheta,
-            dv_b: dv,
-        }
+        Increment { time_s: t1_s, dt_s: dt, dtheta_b: dtheta, dv_b: dv }
     }
 
     /// Index of the last sample time `k / rate_hz` not after the duration.
@@ -768,20 +648,14 @@ impl Trajectory {
 
     /// Sample times `k / rate_hz` for `k = 0, 1, …` up to the duration
     /// (computed from `k`, so there is no drift).
-    pub fn sample_times(
-        &self,
-        rate_hz: f64,
-    ) -> Result<impl Iterator<Item = f64> + use<>, TrajectoryError> {
+    pub fn sample_times(&self, rate_hz: f64) -> Result<impl Iterator<Item = f64> + use<>, TrajectoryError> {
         let (rate, last) = self.last_sample(rate_hz)?;
         Ok((0..=last).map(move |k| k as f64 / rate))
     }
 
     /// Consecutive increments between the [`Trajectory::sample_times`]
     /// (the first ends at `1 / rate_hz`).
-    pub fn increments(
-        &self,
-        rate_hz: f64,
-    ) -> Result<impl Iterator<Item = Increment> + '_, TrajectoryError> {
+    pub fn increments(&self, rate_hz: f64) -> Result<impl Iterator<Item = Increment> + '_, TrajectoryError> {
         let (rate, last) = self.last_sample(rate_hz)?;
         Ok((1..=last).map(move |k| self.increment((k - 1) as f64 / rate, k as f64 / rate)))
     }

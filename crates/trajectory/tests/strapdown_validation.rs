@@ -3,7 +3,6 @@
 //! trajectory itself.
 
 use abins_attitude::{IncrementAlgorithm, IncrementSample, RateAlgorithm, RateSample};
-use abins_navigation::earth::Radii;
 use abins_navigation::{EarthModel, ImuInput, NavState, Strapdown};
 use abins_trajectory::{Scenario, StationaryParams, Trajectory, TruthState};
 
@@ -19,18 +18,12 @@ struct MaxErrors {
 
 impl MaxErrors {
     fn update(&mut self, est: &NavState, truth: &TruthState) {
-        let r = Radii::at(truth.lat_rad);
-        let n = (est.lat_rad - truth.lat_rad) * (r.meridian_m + truth.alt_m);
-        let e = (est.lon_rad - truth.lon_rad)
-            * (r.prime_vertical_m + truth.alt_m)
-            * truth.lat_rad.cos();
-        self.north_m = self.north_m.max(n.abs());
-        self.east_m = self.east_m.max(e.abs());
-        self.down_m = self.down_m.max((est.alt_m - truth.alt_m).abs());
-        self.velocity_mps = self.velocity_mps.max((est.v_n - truth.v_n).norm());
-        self.attitude_deg = self
-            .attitude_deg
-            .max(est.q_nb.angle_to(&truth.q_nb).to_degrees());
+        let d = est.difference(&truth.nav_state());
+        self.north_m = self.north_m.max(d.north_m.abs());
+        self.east_m = self.east_m.max(d.east_m.abs());
+        self.down_m = self.down_m.max(d.down_m.abs());
+        self.velocity_mps = self.velocity_mps.max(d.v_n_mps.norm());
+        self.attitude_deg = self.attitude_deg.max(d.attitude_angle_rad().to_degrees());
     }
     fn horizontal_m(&self) -> f64 {
         self.north_m.max(self.east_m)
@@ -38,49 +31,22 @@ impl MaxErrors {
 }
 
 fn initial(truth: &TruthState) -> NavState {
-    NavState {
-        time_s: truth.time_s,
-        lat_rad: truth.lat_rad,
-        lon_rad: truth.lon_rad,
-        alt_m: truth.alt_m,
-        v_n: truth.v_n,
-        q_nb: truth.q_nb,
-    }
+    truth.nav_state()
 }
 
 fn earth(traj: &Trajectory) -> EarthModel {
-    EarthModel::Wgs84 {
-        gravity: traj.gravity_model(),
-    }
+    EarthModel::Wgs84 { gravity: traj.gravity_model() }
 }
 
-fn run_increments(
-    traj: &Trajectory,
-    rate_hz: f64,
-    duration_s: f64,
-    alg: IncrementAlgorithm,
-) -> MaxErrors {
+fn run_increments(traj: &Trajectory, rate_hz: f64, duration_s: f64, alg: IncrementAlgorithm) -> MaxErrors {
     let n = (duration_s * rate_hz).round() as usize;
     let t = |k: usize| k as f64 / rate_hz;
-    let mut ins = Strapdown::try_new(
-        initial(&traj.state_at(0.0)),
-        earth(traj),
-        ImuInput::Increments(alg),
-    )
-    .unwrap();
-    ins.push_increment(&IncrementSample {
-        time_s: 0.0,
-        ..Default::default()
-    })
-    .unwrap();
+    let mut ins = Strapdown::try_new(initial(&traj.state_at(0.0)), earth(traj), ImuInput::Increments(alg)).unwrap();
+    ins.push_increment(&IncrementSample { time_s: 0.0, ..Default::default() }).unwrap();
     let mut err = MaxErrors::default();
     for k in 1..=n {
         let inc = traj.increment(t(k - 1), t(k));
-        let s = IncrementSample {
-            time_s: t(k),
-            dtheta_b: inc.dtheta_b,
-            dv_b: inc.dv_b,
-        };
+        let s = IncrementSample { time_s: t(k), dtheta_b: inc.dtheta_b, dv_b: inc.dv_b };
         let est = ins.push_increment(&s).unwrap();
         err.update(est, &traj.state_at(t(k)));
     }
@@ -89,20 +55,11 @@ fn run_increments(
 
 fn run_rates(traj: &Trajectory, rate_hz: f64, duration_s: f64, alg: RateAlgorithm) -> MaxErrors {
     let n = (duration_s * rate_hz).round() as usize;
-    let mut ins = Strapdown::try_new(
-        initial(&traj.state_at(0.0)),
-        earth(traj),
-        ImuInput::Rates(alg),
-    )
-    .unwrap();
+    let mut ins = Strapdown::try_new(initial(&traj.state_at(0.0)), earth(traj), ImuInput::Rates(alg)).unwrap();
     let mut err = MaxErrors::default();
     for k in 0..=n {
         let truth = traj.state_at(k as f64 / rate_hz);
-        let s = RateSample {
-            time_s: truth.time_s,
-            omega_ib_b: truth.omega_ib_b,
-            f_b: truth.f_b,
-        };
+        let s = RateSample { time_s: truth.time_s, omega_ib_b: truth.omega_ib_b, f_b: truth.f_b };
         let est = ins.push_rate(&s).unwrap();
         err.update(est, &truth);
     }
@@ -124,17 +81,10 @@ fn val_stationary_one_hour_at_10_hz_from_exact_increments() {
         ..Default::default()
     });
     let traj = Trajectory::try_new(&scenario).unwrap();
-    for alg in [
-        IncrementAlgorithm::OneSample,
-        IncrementAlgorithm::TwoSample,
-        IncrementAlgorithm::ThreeSample,
-    ] {
+    for alg in [IncrementAlgorithm::OneSample, IncrementAlgorithm::TwoSample, IncrementAlgorithm::ThreeSample] {
         let e = run_increments(&traj, 10.0, 3600.0, alg);
         println!("stationary {alg:?}: {e:?}");
-        assert!(
-            e.horizontal_m() <= 1e-3 && e.down_m <= 1e-3,
-            "{alg:?}: {e:?}"
-        );
+        assert!(e.horizontal_m() <= 1e-3 && e.down_m <= 1e-3, "{alg:?}: {e:?}");
         assert!(e.attitude_deg <= 1e-8, "{alg:?}: {e:?}");
     }
 }
@@ -150,12 +100,11 @@ fn val_dynamic_scenarios_integrate_back_with_second_order_convergence() {
     // Rounding floors: ~1e-16 relative per step over 12 000 steps.
     const FLOOR_MPS: f64 = 1e-9;
     const FLOOR_DEG: f64 = 1e-9;
-    let converges =
-        |coarse: f64, fine: f64, floor: f64| fine <= coarse / 3.5 || coarse.max(fine) < floor;
+    let converges = |coarse: f64, fine: f64, floor: f64| fine <= coarse / 3.5 || coarse.max(fine) < floor;
     for name in Scenario::names().iter().filter(|n| **n != "stationary") {
         let traj = Trajectory::try_new(&Scenario::named(name).unwrap()).unwrap();
         let duration = traj.duration_s().min(60.0);
-        let mut check = |label: &str, coarse: MaxErrors, fine: MaxErrors| {
+        let check = |label: &str, coarse: MaxErrors, fine: MaxErrors| {
             println!("{name} {label}: 100 Hz {coarse:?}\n{name} {label}: 200 Hz {fine:?}");
             assert!(
                 converges(coarse.velocity_mps, fine.velocity_mps, FLOOR_MPS),
@@ -170,10 +119,7 @@ fn val_dynamic_scenarios_integrate_back_with_second_order_convergence() {
                 fine.attitude_deg
             );
         };
-        for alg in [
-            IncrementAlgorithm::TwoSample,
-            IncrementAlgorithm::ThreeSample,
-        ] {
+        for alg in [IncrementAlgorithm::TwoSample, IncrementAlgorithm::ThreeSample] {
             let coarse = run_increments(&traj, 100.0, duration, alg);
             let fine = run_increments(&traj, 200.0, duration, alg);
             check(&format!("increments {alg:?}"), coarse, fine);

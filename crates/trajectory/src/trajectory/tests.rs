@@ -18,10 +18,8 @@ const EPS: f64 = f64::EPSILON;
 /// Defaults of every built-in plus variants exercising other branches
 /// (gravity model, southern latitude, tilted start attitude, climbs).
 fn cases() -> Vec<(String, Trajectory)> {
-    let mut v: Vec<(String, Scenario)> = Scenario::names()
-        .iter()
-        .map(|n| (n.to_string(), Scenario::named(n).unwrap()))
-        .collect();
+    let mut v: Vec<(String, Scenario)> =
+        Scenario::names().iter().map(|n| (n.to_string(), Scenario::named(n).unwrap())).collect();
     v.push((
         "stationary-tilted-south".into(),
         Scenario::Stationary(StationaryParams {
@@ -140,18 +138,10 @@ fn val_quaternion_is_unit_to_all_orders() {
         for t in times(&traj) {
             let (_, q) = traj.state_and_raw_quaternion(t);
             let n2 = q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z;
-            assert!(
-                (n2.value() - 1.0).abs() < 8.0 * EPS,
-                "{name}: |q|² = {}",
-                n2.value()
-            );
+            assert!((n2.value() - 1.0).abs() < 8.0 * EPS, "{name}: |q|² = {}", n2.value());
             let s = traj.rate_scale_radps;
             for k in 1..=2 {
-                assert!(
-                    n2.deriv(k).abs() < 64.0 * EPS * s.powi(k as i32),
-                    "{name}: d^{k}|q|² = {}",
-                    n2.deriv(k)
-                );
+                assert!(n2.deriv(k).abs() < 64.0 * EPS * s.powi(k as i32), "{name}: d^{k}|q|² = {}", n2.deriv(k));
             }
         }
     }
@@ -184,8 +174,7 @@ fn val_body_rate_is_rate_of_attitude() {
                 w_nb_fd
             );
             // omega_ib_b from the navigation crate's own f64 earth model.
-            let w_in_n = earth::earth_rate_n(s.lat_rad)
-                + earth::transport_rate_n(s.lat_rad, s.alt_m, &s.v_n);
+            let w_in_n = earth::earth_rate_n(s.lat_rad) + earth::transport_rate_n(s.lat_rad, s.alt_m, &s.v_n);
             let w_ib_expected = s.q_nb.inverse_transform_vector(&w_in_n) + w_nb_fd;
             assert!(
                 (s.omega_ib_b - w_ib_expected).amax() <= tol + 1e-15 * w_in_n.norm(),
@@ -207,12 +196,7 @@ fn val_angular_acceleration_is_rate_of_body_rate() {
             let d = fd4(|t| traj.state_at(t).omega_ib_b.into(), t, h);
             // |ω⁽⁵⁾| ≤ |ω| s⁵ with |ω| ≤ s; δ ≈ 4 ulp of |ω|.
             let tol = fd_tol(h, s_rate, s_rate, 4.0 * EPS * s_rate);
-            assert!(
-                (s.epsilon_b - v3(d)).amax() <= tol,
-                "{name} t={t}: ε {:?} fd {:?} tol {tol}",
-                s.epsilon_b,
-                d
-            );
+            assert!((s.epsilon_b - v3(d)).amax() <= tol, "{name} t={t}: ε {:?} fd {:?} tol {tol}", s.epsilon_b, d);
         }
     }
 }
@@ -221,22 +205,13 @@ fn val_angular_acceleration_is_rate_of_body_rate() {
 fn val_specific_force_matches_mechanization() {
     for (name, traj) in cases() {
         let ps = traj.position_scale_radps;
-        let h = if ps > 0.0 {
-            (0.004 / ps).min(0.01)
-        } else {
-            0.01
-        };
+        let h = if ps > 0.0 { (0.004 / ps).min(0.01) } else { 0.01 };
         for t in times(&traj) {
             let s = traj.state_at(t);
             let a_fd = v3(fd4(|t| traj.state_at(t).v_n.into(), t, h));
             let speed = s.v_n.norm();
             let tol_a = fd_tol(h, ps, speed, 4.0 * EPS * speed);
-            assert!(
-                (s.a_n - a_fd).amax() <= tol_a,
-                "{name} t={t}: a {:?} fd {:?}",
-                s.a_n,
-                a_fd
-            );
+            assert!((s.a_n - a_fd).amax() <= tol_a, "{name} t={t}: a {:?} fd {:?}", s.a_n, a_fd);
             // f_b from the navigation crate's f64 functions.
             let w_ie = earth::earth_rate_n(s.lat_rad);
             let w_en = earth::transport_rate_n(s.lat_rad, s.alt_m, &s.v_n);
@@ -269,14 +244,7 @@ fn simpson(traj: &Trajectory, t0: f64, t1: f64, m: usize) -> (Vector3<f64>, Vect
             2.0
         };
         let s = traj.state_at(t0 + h * k as f64);
-        let vals = [
-            s.omega_ib_b.x,
-            s.omega_ib_b.y,
-            s.omega_ib_b.z,
-            s.f_b.x,
-            s.f_b.y,
-            s.f_b.z,
-        ];
+        let vals = [s.omega_ib_b.x, s.omega_ib_b.y, s.omega_ib_b.z, s.f_b.x, s.f_b.y, s.f_b.z];
         for i in 0..6 {
             let y = w * vals[i] - comp[i];
             let t = sum[i] + y;
@@ -285,10 +253,7 @@ fn simpson(traj: &Trajectory, t0: f64, t1: f64, m: usize) -> (Vector3<f64>, Vect
         }
     }
     let f = h / 3.0;
-    (
-        Vector3::new(sum[0], sum[1], sum[2]) * f,
-        Vector3::new(sum[3], sum[4], sum[5]) * f,
-    )
+    (Vector3::new(sum[0], sum[1], sum[2]) * f, Vector3::new(sum[3], sum[4], sum[5]) * f)
 }
 
 #[test]
@@ -296,10 +261,7 @@ fn val_increment_matches_fine_simpson() {
     let m = 4000;
     for (name, traj) in cases() {
         let s_rate = traj.rate_scale_radps;
-        for (t0, dt) in [
-            (0.3 * traj.duration_s(), 0.01),
-            (0.61 * traj.duration_s(), 0.1),
-        ] {
+        for (t0, dt) in [(0.3 * traj.duration_s(), 0.01), (0.61 * traj.duration_s(), 0.1)] {
             let inc = traj.increment(t0, t0 + dt);
             assert_eq!(inc.time_s, t0 + dt);
             assert_relative_eq!(inc.dt_s, dt, max_relative = 1e-12);
@@ -309,8 +271,7 @@ fn val_increment_matches_fine_simpson() {
             let f_mag = s.f_b.norm() + 1.0;
             // Simpson truncation (h⁴ (b−a) |f⁗| / 180 with |f⁗| ≤ |f| s⁴)
             // ×10, plus 1e-14 relative rounding.
-            let trunc =
-                |mag: f64| 10.0 * (dt / m as f64).powi(4) * dt * mag * s_rate.powi(4) / 180.0;
+            let trunc = |mag: f64| 10.0 * (dt / m as f64).powi(4) * dt * mag * s_rate.powi(4) / 180.0;
             let tol_w = trunc(w_mag) + 1e-14 * w_mag * dt;
             let tol_f = trunc(f_mag) + 1e-14 * f_mag * dt;
             assert!(
@@ -336,10 +297,7 @@ fn val_increments_are_additive_and_antisymmetric() {
     for (name, traj) in cases() {
         let d = traj.duration_s();
         let s_rate = traj.rate_scale_radps;
-        for (t0, t1, t2) in [
-            (0.1 * d, 0.1 * d + 0.0037, 0.1 * d + 0.01),
-            (0.4 * d, 0.45 * d, 0.47 * d),
-        ] {
+        for (t0, t1, t2) in [(0.1 * d, 0.1 * d + 0.0037, 0.1 * d + 0.01), (0.4 * d, 0.45 * d, 0.47 * d)] {
             let a = traj.increment(t0, t1);
             let b = traj.increment(t1, t2);
             let whole = traj.increment(t0, t2);
@@ -348,23 +306,11 @@ fn val_increments_are_additive_and_antisymmetric() {
             let f_mag = traj.state_at(t0).f_b.norm() + 1.0;
             let tol_w = 1e-14 * w_mag * dt;
             let tol_f = 1e-14 * f_mag * dt;
-            assert!(
-                (whole.dtheta_b - a.dtheta_b - b.dtheta_b).amax() <= tol_w,
-                "{name}: dθ not additive"
-            );
-            assert!(
-                (whole.dv_b - a.dv_b - b.dv_b).amax() <= tol_f,
-                "{name}: dv not additive"
-            );
+            assert!((whole.dtheta_b - a.dtheta_b - b.dtheta_b).amax() <= tol_w, "{name}: dθ not additive");
+            assert!((whole.dv_b - a.dv_b - b.dv_b).amax() <= tol_f, "{name}: dv not additive");
             let back = traj.increment(t2, t0);
-            assert!(
-                (whole.dtheta_b + back.dtheta_b).amax() <= tol_w,
-                "{name}: dθ not antisymmetric"
-            );
-            assert!(
-                (whole.dv_b + back.dv_b).amax() <= tol_f,
-                "{name}: dv not antisymmetric"
-            );
+            assert!((whole.dtheta_b + back.dtheta_b).amax() <= tol_w, "{name}: dθ not antisymmetric");
+            assert!((whole.dv_b + back.dv_b).amax() <= tol_f, "{name}: dv not antisymmetric");
             assert_eq!(back.dt_s, -whole.dt_s);
         }
     }
@@ -372,19 +318,10 @@ fn val_increments_are_additive_and_antisymmetric() {
 
 #[test]
 fn val_stationary_matches_earth_model_exactly() {
-    let p = StationaryParams {
-        roll_deg: 10.0,
-        pitch_deg: -5.0,
-        heading_deg: 77.0,
-        ..Default::default()
-    };
+    let p = StationaryParams { roll_deg: 10.0, pitch_deg: -5.0, heading_deg: 77.0, ..Default::default() };
     let traj = Trajectory::try_new(&Scenario::Stationary(p.clone())).unwrap();
     let lat = p.lat0_deg.to_radians();
-    let q = UnitQuaternion::from_euler_angles(
-        10f64.to_radians(),
-        -5f64.to_radians(),
-        77f64.to_radians(),
-    );
+    let q = UnitQuaternion::from_euler_angles(10f64.to_radians(), -5f64.to_radians(), 77f64.to_radians());
     let w = q.inverse_transform_vector(&earth::earth_rate_n(lat));
     let f = -q.inverse_transform_vector(&GravityModel::Wgs84.gravity_n(lat, p.alt0_m));
     for t in [0.0, 17.0, 3599.0] {
@@ -420,23 +357,13 @@ fn val_coning_body_rate_is_the_documented_formula() {
         for t in [0.0, 0.0311, 0.5, 3.3, 9.99] {
             let s = traj.state_at(t);
             let (sn, cs) = (om * t).sin_cos();
-            let w_nb = Vector3::new(
-                -om * (1.0 - beta.cos()),
-                -om * beta.sin() * sn,
-                om * beta.sin() * cs,
-            );
+            let w_nb = Vector3::new(-om * (1.0 - beta.cos()), -om * beta.sin() * sn, om * beta.sin() * cs);
             let e_nb = Vector3::new(0.0, -om * om * beta.sin() * cs, -om * om * beta.sin() * sn);
             assert_relative_eq!(s.omega_nb_b, w_nb, epsilon = 1e-13 * om);
             // ω_ib = C_bn ω_ie + ω_nb, and d/dt (C_bn ω_ie) = −ω_nb × C_bn ω_ie.
-            let w_ie_b = s
-                .q_nb
-                .inverse_transform_vector(&earth::earth_rate_n(s.lat_rad));
+            let w_ie_b = s.q_nb.inverse_transform_vector(&earth::earth_rate_n(s.lat_rad));
             assert_relative_eq!(s.omega_ib_b, w_ie_b + w_nb, epsilon = 1e-13 * om);
-            assert_relative_eq!(
-                s.epsilon_b,
-                e_nb - w_nb.cross(&w_ie_b),
-                epsilon = 1e-13 * om * om
-            );
+            assert_relative_eq!(s.epsilon_b, e_nb - w_nb.cross(&w_ie_b), epsilon = 1e-13 * om * om);
         }
     }
 }
@@ -444,11 +371,7 @@ fn val_coning_body_rate_is_the_documented_formula() {
 #[test]
 fn val_tumbling_rates_are_large_and_change_sign() {
     let traj = Trajectory::try_new(&Scenario::named("tumbling").unwrap()).unwrap();
-    let (mut lo, mut hi, mut max_norm) = (
-        Vector3::repeat(f64::INFINITY),
-        Vector3::repeat(f64::NEG_INFINITY),
-        0.0f64,
-    );
+    let (mut lo, mut hi, mut max_norm) = (Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY), 0.0f64);
     for t in traj.sample_times(50.0).unwrap() {
         let w = traj.state_at(t).omega_ib_b;
         lo = lo.inf(&w);
@@ -456,18 +379,10 @@ fn val_tumbling_rates_are_large_and_change_sign() {
         max_norm = max_norm.max(w.norm());
     }
     for i in 0..3 {
-        assert!(
-            lo[i] < -1.0 && hi[i] > 1.0,
-            "axis {i}: [{}, {}]",
-            lo[i],
-            hi[i]
-        );
+        assert!(lo[i] < -1.0 && hi[i] > 1.0, "axis {i}: [{}, {}]", lo[i], hi[i]);
     }
     // A few hundred deg/s.
-    assert!(
-        max_norm > 200f64.to_radians() && max_norm < 1000f64.to_radians(),
-        "{max_norm}"
-    );
+    assert!(max_norm > 200f64.to_radians() && max_norm < 1000f64.to_radians(), "{max_norm}");
 }
 
 #[test]
@@ -496,12 +411,10 @@ fn val_sine_velocity_is_the_sine_law_with_frozen_radii() {
         let s = traj.state_at(t);
         let r = earth::Radii::at(s.lat_rad);
         let sine: [f64; 3] = std::array::from_fn(|i| {
-            p.velocity_mean_mps[i]
-                + p.velocity_amplitude_mps[i] * (om * t + p.phase_offset_deg[i].to_radians()).sin()
+            p.velocity_mean_mps[i] + p.velocity_amplitude_mps[i] * (om * t + p.phase_offset_deg[i].to_radians()).sin()
         });
         let k_n = (r.meridian_m + s.alt_m) / (r0.meridian_m + p.alt0_m);
-        let k_e = (r.prime_vertical_m + s.alt_m) * s.lat_rad.cos()
-            / ((r0.prime_vertical_m + p.alt0_m) * lat0.cos());
+        let k_e = (r.prime_vertical_m + s.alt_m) * s.lat_rad.cos() / ((r0.prime_vertical_m + p.alt0_m) * lat0.cos());
         assert_relative_eq!(s.v_n.x, sine[0] * k_n, max_relative = 1e-12);
         assert_relative_eq!(s.v_n.y, sine[1] * k_e, max_relative = 1e-12);
         assert_relative_eq!(s.v_n.z, sine[2], epsilon = 1e-12);
@@ -509,11 +422,7 @@ fn val_sine_velocity_is_the_sine_law_with_frozen_radii() {
         let (roll, pitch, heading) = s.q_nb.euler_angles();
         assert_relative_eq!(roll, 0.0, epsilon = 1e-14);
         assert_relative_eq!(heading, s.v_n.y.atan2(s.v_n.x), epsilon = 1e-14);
-        assert_relative_eq!(
-            pitch,
-            s.v_n.z.atan2(s.v_n.x.hypot(s.v_n.y)),
-            epsilon = 1e-14
-        );
+        assert_relative_eq!(pitch, s.v_n.z.atan2(s.v_n.x.hypot(s.v_n.y)), epsilon = 1e-14);
     }
 }
 
@@ -533,11 +442,7 @@ fn val_turning_vehicle_ramps_speed_and_banks_into_turns() {
         // Heading rate in NED is ≈ the body-z rate for small roll/pitch.
         let turn = s.omega_nb_b.z;
         if turn.abs() > 0.05 {
-            assert_eq!(
-                roll.signum(),
-                turn.signum(),
-                "t={t}: roll {roll} turn {turn}"
-            );
+            assert_eq!(roll.signum(), turn.signum(), "t={t}: roll {roll} turn {turn}");
             left |= turn < 0.0;
             right |= turn > 0.0;
         }
@@ -550,20 +455,11 @@ fn val_gauss_legendre_rule_is_exact_to_degree_15() {
     let (x, w) = &*GAUSS_LEGENDRE_8;
     for k in 0..16 {
         let q: f64 = x.iter().zip(w).map(|(x, w)| w * x.powi(k)).sum();
-        let exact = if k % 2 == 0 {
-            2.0 / (k as f64 + 1.0)
-        } else {
-            0.0
-        };
+        let exact = if k % 2 == 0 { 2.0 / (k as f64 + 1.0) } else { 0.0 };
         assert!((q - exact).abs() < 4.0 * EPS, "x^{k}: {q} vs {exact}");
     }
     // Tabulated (Abramowitz & Stegun table 25.4) largest node and weight.
-    let i = x
-        .iter()
-        .enumerate()
-        .max_by(|a, b| a.1.total_cmp(b.1))
-        .unwrap()
-        .0;
+    let i = x.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).unwrap().0;
     assert_relative_eq!(x[i], 0.960_289_856_497_536_3, epsilon = 1e-15);
     assert_relative_eq!(w[i], 0.101_228_536_290_376_3, epsilon = 1e-15);
 }
@@ -572,8 +468,7 @@ fn val_gauss_legendre_rule_is_exact_to_degree_15() {
 fn val_bad_parameters_are_errors() {
     fn field_of(s: Scenario) -> &'static str {
         match Trajectory::try_new(&s) {
-            Err(TrajectoryError::NonFinite { field, .. })
-            | Err(TrajectoryError::OutOfRange { field, .. }) => field,
+            Err(TrajectoryError::NonFinite { field, .. }) | Err(TrajectoryError::OutOfRange { field, .. }) => field,
             other => panic!("expected a parameter error, got {other:?}"),
         }
     }
@@ -589,38 +484,20 @@ fn val_bad_parameters_are_errors() {
     assert_eq!(field_of(st(|p| p.duration_s = 0.0)), "duration_s");
     assert_eq!(field_of(st(|p| p.roll_deg = f64::NAN)), "roll_deg");
     assert_eq!(
-        field_of(Scenario::SineVelocity(SineVelocityParams {
-            period_s: -1.0,
-            ..Default::default()
-        })),
+        field_of(Scenario::SineVelocity(SineVelocityParams { period_s: -1.0, ..Default::default() })),
         "period_s"
     );
     assert_eq!(
-        field_of(Scenario::Coning(ConingParams {
-            half_angle_deg: 90.0,
-            ..Default::default()
-        })),
+        field_of(Scenario::Coning(ConingParams { half_angle_deg: 90.0, ..Default::default() })),
         "half_angle_deg"
     );
+    assert_eq!(field_of(Scenario::Coning(ConingParams { frequency_hz: 0.0, ..Default::default() })), "frequency_hz");
     assert_eq!(
-        field_of(Scenario::Coning(ConingParams {
-            frequency_hz: 0.0,
-            ..Default::default()
-        })),
-        "frequency_hz"
-    );
-    assert_eq!(
-        field_of(Scenario::TurningVehicle(TurningVehicleParams {
-            initial_speed_mps: 0.0,
-            ..Default::default()
-        })),
+        field_of(Scenario::TurningVehicle(TurningVehicleParams { initial_speed_mps: 0.0, ..Default::default() })),
         "initial_speed_mps"
     );
     assert_eq!(
-        field_of(Scenario::Tumbling(TumblingParams {
-            wobble_frequency_hz: -1.0,
-            ..Default::default()
-        })),
+        field_of(Scenario::Tumbling(TumblingParams { wobble_frequency_hz: -1.0, ..Default::default() })),
         "wobble_frequency_hz"
     );
     assert_eq!(
@@ -643,19 +520,12 @@ fn val_bad_parameters_are_errors() {
         other => panic!("{other:?}"),
     }
     let err = Trajectory::try_new(&st(|p| p.lat0_deg = 91.0)).unwrap_err();
-    assert!(
-        err.to_string().contains("lat0_deg") && err.to_string().contains("91"),
-        "{err}"
-    );
+    assert!(err.to_string().contains("lat0_deg") && err.to_string().contains("91"), "{err}");
 }
 
 #[test]
 fn val_sample_times_and_increment_stream() {
-    let traj = Trajectory::try_new(&Scenario::Coning(ConingParams {
-        duration_s: 1.0,
-        ..Default::default()
-    }))
-    .unwrap();
+    let traj = Trajectory::try_new(&Scenario::Coning(ConingParams { duration_s: 1.0, ..Default::default() })).unwrap();
     let t: Vec<f64> = traj.sample_times(10.0).unwrap().collect();
     assert_eq!(t.len(), 11);
     assert_eq!(t[10], 1.0);
@@ -667,11 +537,8 @@ fn val_sample_times_and_increment_stream() {
     assert_eq!(traj.scenario().name(), "coning");
     // 0.29 s at 100 Hz has 30 samples although 0.29 * 100 rounds to
     // 28.999999999999996.
-    let short = Trajectory::try_new(&Scenario::Coning(ConingParams {
-        duration_s: 0.29,
-        ..Default::default()
-    }))
-    .unwrap();
+    let short =
+        Trajectory::try_new(&Scenario::Coning(ConingParams { duration_s: 0.29, ..Default::default() })).unwrap();
     assert_eq!(short.sample_times(100.0).unwrap().count(), 30);
     assert_eq!(short.increments(100.0).unwrap().count(), 29);
     assert!(traj.sample_times(1e300).is_err());
