@@ -122,7 +122,7 @@ mod tests {
         let base = NavState {
             time_s: 0.0,
             lat_rad: 0.9,
-            lon_rad: 3.14,
+            lon_rad: 3.1,
             alt_m: 100.0,
             v_n: Vector3::new(1.0, 2.0, 3.0),
             q_nb: UnitQuaternion::from_euler_angles(0.1, 0.2, 0.3),
@@ -130,7 +130,7 @@ mod tests {
         let r = crate::earth::Radii::at(0.9);
         let mut s = base;
         s.lat_rad += 1.0 / (r.meridian_m + 100.0);
-        // Across the antimeridian: 3.14 -> -3.14 + small.
+        // The same longitude written 2 pi lower must not count as 40 000 km.
         s.lon_rad = base.lon_rad + 2.0 / ((r.prime_vertical_m + 100.0) * 0.9f64.cos()) - std::f64::consts::TAU;
         s.alt_m = 97.0;
         s.q_nb = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 1e-3) * base.q_nb;
