@@ -111,6 +111,7 @@ impl IncrementCompensator {
 
     /// Feed the next sample; returns the compensated interval that ends at
     /// `sample.time_s`, or `None` for the very first sample.
+    #[inline]
     pub fn push(&mut self, sample: &IncrementSample) -> Result<Option<BodyIncrement>, AttitudeError> {
         check_finite(&sample.dtheta_b, "dtheta_b", sample.time_s)?;
         check_finite(&sample.dv_b, "dv_b", sample.time_s)?;
@@ -134,11 +135,13 @@ impl IncrementCompensator {
             // (length r h) and this one: the two-sample terms for any spacing,
             // with weight 1/(6 r (1 + r)) (1/12 when evenly spaced).
             let (d1, v1) = (self.history[0].omega, self.history[0].f);
-            let r = (t0 - self.history[0].time_s) / h;
-            let w = 1.0 / (6.0 * r * (1.0 + r));
+            let h1 = t0 - self.history[0].time_s;
+            // Skip the divisions when the spacing is even to rounding.
+            let w = if (h1 - h).abs() <= 1e-12 * h { 1.0 / 12.0 } else { 1.0 / (6.0 * (h1 / h) * (1.0 + h1 / h)) };
             phi += d1.cross(&d0) * w;
             sculling = (d1.cross(&v0) + v1.cross(&d0)) * w;
-            if degree == 2 && self.evenly_spaced(t0, h) {
+            let h2 = self.history[0].time_s - self.history[1].time_s;
+            if degree == 2 && (h1 - h).abs() <= 1e-3 * h && (h2 - h).abs() <= 1e-3 * h {
                 // Sliding three-interval coning (module documentation).
                 let d2 = self.history[1].omega;
                 phi = d0 + d1.cross(&d0) * C1 + d2.cross(&d0) * C2;
@@ -158,14 +161,6 @@ impl IncrementCompensator {
         self.history_len = (self.history_len + 1).min(2);
         self.last_time_s = Some(sample.time_s);
         Ok(Some(out))
-    }
-
-    /// Whether the two previous intervals have the current length `h`
-    /// (within 1e-3 relative), as the three-interval coefficients assume.
-    fn evenly_spaced(&self, t0: f64, h: f64) -> bool {
-        let h1 = t0 - self.history[0].time_s;
-        let h2 = self.history[0].time_s - self.history[1].time_s;
-        (h1 - h).abs() <= 1e-3 * h && (h2 - h).abs() <= 1e-3 * h
     }
 
     /// Forget the history (for example after a data gap); the next sample
@@ -194,6 +189,7 @@ impl RateCompensator {
 
     /// Feed the next sample; returns the compensated interval from the
     /// previous sample to this one, or `None` for the very first sample.
+    #[inline]
     pub fn push(&mut self, sample: &RateSample) -> Result<Option<BodyIncrement>, AttitudeError> {
         check_finite(&sample.omega_ib_b, "omega_ib_b", sample.time_s)?;
         check_finite(&sample.f_b, "f_b", sample.time_s)?;
@@ -211,20 +207,24 @@ impl RateCompensator {
             RateAlgorithm::Quadratic => 2,
         };
         let degree = wanted.min(self.history_len);
-        // Knots: current sample at u = 1, then history at u <= 0; values scaled by h.
-        let mut u = [1.0, 0.0, 0.0];
-        let mut omega_h = [knot.omega * h, Vector3::zeros(), Vector3::zeros()];
-        let mut f_h = [knot.f * h, Vector3::zeros(), Vector3::zeros()];
-        for j in 0..degree {
-            let k = &self.history[j];
-            u[j + 1] = (k.time_s - t0) / h;
-            omega_h[j + 1] = k.omega * h;
-            f_h[j + 1] = k.f * h;
+        // Interpolating polynomial in u = (t − t0)/h through the current sample
+        // (u = 1), the previous one (u = 0) and, for degree 2, the one before
+        // (u = −r); coefficients scaled by h. Newton form, one division.
+        let (y1_w, y1_f) = (knot.omega * h, knot.f * h);
+        let (y0_w, y0_f) = (self.history[0].omega * h, self.history[0].f * h);
+        let mut a = [y0_w, y1_w - y0_w, Vector3::zeros()];
+        let mut f = [y0_f, y1_f - y0_f, Vector3::zeros()];
+        if degree == 2 {
+            let k = &self.history[1];
+            let r = (t0 - k.time_s) / h;
+            let inv = 1.0 / (r * (1.0 + r));
+            a[2] = ((k.omega * h - y0_w) + a[1] * r) * inv;
+            f[2] = ((k.f * h - y0_f) + f[1] * r) * inv;
+            a[1] -= a[2];
+            f[1] -= f[2];
         }
-        let row = |j: usize| [1.0, u[j], u[j] * u[j]];
-        let (a, f) = fit(degree, row, &omega_h, &f_h);
         // Integrals of the polynomial over u in [0, 1].
-        let integral = |c: &[Vector3<f64>; 3]| c[0] + c[1] / 2.0 + c[2] / 3.0;
+        let integral = |c: &[Vector3<f64>; 3]| c[0] + c[1] * 0.5 + c[2] * (1.0 / 3.0);
         let out = finish(t0, h, integral(&a), integral(&f), &a, &f, degree);
 
         self.history[1] = self.history[0];
@@ -239,54 +239,27 @@ impl RateCompensator {
     }
 }
 
-/// Solve the `(degree+1)`-square system `Σ_i row(j)_i c_i = rhs_j` for the
-/// scaled polynomial coefficients of rate and specific force together.
-fn fit(
-    degree: usize,
-    row: impl Fn(usize) -> [f64; 3],
-    rhs_omega: &[Vector3<f64>; 3],
-    rhs_f: &[Vector3<f64>; 3],
-) -> ([Vector3<f64>; 3], [Vector3<f64>; 3]) {
-    let zero = Vector3::zeros();
-    let n = degree + 1;
-    // Inverse of the small moment matrix by cofactors (n <= 3).
-    let mut m = [[0.0; 3]; 3];
-    for (j, mj) in m.iter_mut().enumerate().take(n) {
-        *mj = row(j);
-    }
-    let inv: [[f64; 3]; 3] = match n {
-        1 => [[1.0 / m[0][0], 0.0, 0.0], [0.0; 3], [0.0; 3]],
-        2 => {
-            let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
-            [[m[1][1] / det, -m[0][1] / det, 0.0], [-m[1][0] / det, m[0][0] / det, 0.0], [0.0; 3]]
-        }
-        _ => {
-            let c = |r0: usize, r1: usize, c0: usize, c1: usize| m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0];
-            let det = m[0][0] * c(1, 2, 1, 2) - m[0][1] * c(1, 2, 0, 2) + m[0][2] * c(1, 2, 0, 1);
-            // inv[i][j] = cofactor(j, i) / det.
-            [
-                [c(1, 2, 1, 2) / det, -c(0, 2, 1, 2) / det, c(0, 1, 1, 2) / det],
-                [-c(1, 2, 0, 2) / det, c(0, 2, 0, 2) / det, -c(0, 1, 0, 2) / det],
-                [c(1, 2, 0, 1) / det, -c(0, 2, 0, 1) / det, c(0, 1, 0, 1) / det],
-            ]
-        }
-    };
-    let mut a = [zero; 3];
-    let mut f = [zero; 3];
-    for i in 0..n {
-        for j in 0..n {
-            a[i] += rhs_omega[j] * inv[i][j];
-            f[i] += rhs_f[j] * inv[i][j];
-        }
-    }
-    (a, f)
-}
-
 /// Coefficient `(1/(i+1) − 1/(j+1)) / (i+j+2)` of the second-order terms.
 const fn weight(i: usize, j: usize) -> f64 {
     (1.0 / (i as f64 + 1.0) - 1.0 / (j as f64 + 1.0)) / (i as f64 + j as f64 + 2.0)
 }
 
+/// [`weight`] tabulated at compile time (the hot loop must not divide).
+const WEIGHTS: [[f64; 3]; 3] = {
+    let mut w = [[0.0; 3]; 3];
+    let mut i = 0;
+    while i < 3 {
+        let mut j = 0;
+        while j < 3 {
+            w[i][j] = weight(i, j);
+            j += 1;
+        }
+        i += 1;
+    }
+    w
+};
+
+#[inline]
 fn finish(
     t_start_s: f64,
     dt_s: f64,
@@ -303,7 +276,7 @@ fn finish(
             if i == j {
                 continue;
             }
-            let w = weight(i, j);
+            let w = WEIGHTS[i][j];
             if i < j {
                 coning += a[i].cross(&a[j]) * w;
             }
@@ -320,6 +293,7 @@ fn finish(
     }
 }
 
+#[inline]
 fn check_finite(v: &Vector3<f64>, quantity: &'static str, time_s: f64) -> Result<(), AttitudeError> {
     if !time_s.is_finite() {
         return Err(AttitudeError::NonFinite { quantity: "time_s", time_s });
@@ -328,6 +302,7 @@ fn check_finite(v: &Vector3<f64>, quantity: &'static str, time_s: f64) -> Result
 }
 
 /// Interval length from `previous` to `time_s`, which must be positive and finite.
+#[inline]
 fn check_time(previous: Option<f64>, time_s: f64) -> Result<f64, AttitudeError> {
     let previous_s = previous.unwrap_or(f64::NEG_INFINITY);
     if !time_s.is_finite() {

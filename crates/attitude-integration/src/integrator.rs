@@ -40,8 +40,15 @@ impl AttitudeIntegrator {
     /// rate over the interval; zero for an inertial navigation frame).
     #[inline]
     pub fn update(&mut self, phi_b: &Vector3<f64>, zeta_n: &Vector3<f64>) -> UnitQuaternion<f64> {
+        self.update_with(phi_b, &quat_from_rotation_vector(&(-zeta_n)))
+    }
+
+    /// [`AttitudeIntegrator::update`] with the navigation-frame rotation
+    /// already as the quaternion `q_{n(k) n(k−1)} = exp(−ζ)` (the
+    /// navigation stage needs it for the velocity too).
+    #[inline]
+    pub fn update_with(&mut self, phi_b: &Vector3<f64>, q_nn: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
         let q_bb = quat_from_rotation_vector(phi_b);
-        let q_nn = quat_from_rotation_vector(&(-zeta_n));
         self.q_nb = renormalize((q_nn * self.q_nb * q_bb).into_inner());
         self.q_nb
     }

@@ -3,6 +3,9 @@
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
+// The series multiply by reciprocal constants (folded at compile time):
+// a division by 48.0 is a real division, ten times slower than a multiply.
+
 /// Below this angle (rad) the exponential map uses its Taylor series; the
 /// first omitted terms are `x⁶/46080` and `x⁶/645120`, below 2.2e-17 here,
 /// so the series is exact in double precision and avoids `sin_cos`.
@@ -16,7 +19,7 @@ pub fn quat_from_rotation_vector(phi: &Vector3<f64>) -> UnitQuaternion<f64> {
     let (w, k) = if x2 < SERIES_ANGLE_RAD * SERIES_ANGLE_RAD {
         // cos(x/2) and sin(x/2)/x to the x⁴ term.
         let x4 = x2 * x2;
-        (1.0 - x2 / 8.0 + x4 / 384.0, 0.5 - x2 / 48.0 + x4 / 3840.0)
+        (1.0 - x2 * (1.0 / 8.0) + x4 * (1.0 / 384.0), 0.5 - x2 * (1.0 / 48.0) + x4 * (1.0 / 3840.0))
     } else {
         let x = x2.sqrt();
         let (s, c) = (0.5 * x).sin_cos();
@@ -38,7 +41,7 @@ pub fn rotation_mean(theta: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
     let (a, b) = if x2 < SERIES_ANGLE_RAD * SERIES_ANGLE_RAD {
         // Omitted terms x⁶/40320 and x⁶/362880: below 3e-17 here.
         let x4 = x2 * x2;
-        (0.5 - x2 / 24.0 + x4 / 720.0, 1.0 / 6.0 - x2 / 120.0 + x4 / 5040.0)
+        (0.5 - x2 * (1.0 / 24.0) + x4 * (1.0 / 720.0), 1.0 / 6.0 - x2 * (1.0 / 120.0) + x4 * (1.0 / 5040.0))
     } else {
         let x = x2.sqrt();
         let (s, c) = x.sin_cos();

@@ -64,7 +64,7 @@ impl GravityModel {
         match self {
             GravityModel::Wgs84 => {
                 let linear = 2.0 / A_M * (1.0 + FLATTENING + M_RATIO - 2.0 * FLATTENING * sin2);
-                surface * (1.0 - linear * alt_m + 3.0 * alt_m * alt_m / (A_M * A_M))
+                surface * (1.0 - linear * alt_m + alt_m * alt_m * (3.0 / (A_M * A_M)))
             }
             GravityModel::LinearHeight => surface * (1.0 - 2.0 * alt_m / A_M),
         }

@@ -87,6 +87,8 @@ pub struct Mechanization {
     flat_radii_m: (f64, f64),
     /// Earth quantities at the previous step's midpoint (predictor input).
     last: Local,
+    /// Velocity one step before the state's, m/s (for the midpoint extrapolation).
+    v_previous: Vector3<f64>,
 }
 
 impl Mechanization {
@@ -104,6 +106,7 @@ impl Mechanization {
             earth,
             attitude: AttitudeIntegrator::new(initial.q_nb),
             flat_radii_m: (r.meridian_m + initial.alt_m, (r.prime_vertical_m + initial.alt_m) * initial.lat_rad.cos()),
+            v_previous: initial.v_n,
             last: Local {
                 omega_ie_n: Vector3::zeros(),
                 omega_en_n: Vector3::zeros(),
@@ -132,6 +135,7 @@ impl Mechanization {
         state.validate()?;
         self.state = state;
         self.attitude.set_q_nb(state.q_nb);
+        self.v_previous = state.v_n;
         self.last = self.local(state.lat_rad, state.alt_m, &state.v_n);
         Ok(())
     }
@@ -185,15 +189,11 @@ impl Mechanization {
         let c_nb = s.q_nb;
         let dv_sf_n = c_nb.transform_vector(&inc.dv_sf_b);
 
-        // Predictor: the same update with the previous step's Earth quantities
-        // (and a first-order frame rotation), for the midpoint velocity and
-        // position. It must include the same rotation terms as the corrector,
-        // or a body at rest would see a spurious midpoint velocity.
+        // Midpoint velocity extrapolated from the previous step's change
+        // (second order; exactly v at rest, so a body at rest sees no
+        // spurious Coriolis or transport term).
         let p = &self.last;
-        let zeta_p = (p.omega_ie_n + p.omega_en_n) * h;
-        let gc_p = p.g_n - p.omega_ie_n.cross(&s.v_n);
-        let u_p = s.v_n + dv_sf_n + rotation_mean(&zeta_p, &gc_p) * h;
-        let v_mid = (s.v_n + u_p - zeta_p.cross(&u_p)) * 0.5;
+        let v_mid = s.v_n + (s.v_n - self.v_previous) * 0.5;
         let lat_mid = s.lat_rad + 0.5 * h * v_mid.x * p.inv_rn_h;
         let alt_mid = s.alt_m - 0.5 * h * v_mid.z;
 
@@ -205,7 +205,7 @@ impl Mechanization {
         let v_new = q_nn.transform_vector(&u);
 
         let v_avg = (s.v_n + v_new) * 0.5;
-        let q_new = self.attitude.update(&inc.phi_b, &zeta);
+        let q_new = self.attitude.update_with(&inc.phi_b, &q_nn);
         self.state = NavState {
             time_s: inc.t_start_s + h,
             lat_rad: s.lat_rad + h * v_avg.x * mid.inv_rn_h,
@@ -215,6 +215,7 @@ impl Mechanization {
             q_nb: q_new,
         };
         self.last = mid;
+        self.v_previous = s.v_n;
         // One cheap test on the hot path; the full check names the culprit.
         if !(self.state.lat_rad.abs() <= crate::state::MAX_ABS_LAT_RAD && (v_new.x + v_new.y + v_new.z).is_finite()) {
             self.state.validate()?;
