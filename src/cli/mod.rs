@@ -1,5 +1,6 @@
 //! Command-line interface: argument types and dispatch.
 
+mod bounds;
 mod demo;
 mod init;
 mod strapdown;
@@ -22,6 +23,8 @@ enum Command {
     Strapdown(strapdown::Args),
     /// Simulate a trajectory, integrate it, print the error table (no input needed).
     Demo(demo::Args),
+    /// The paper's error analysis for a block size: Table 1, eqs. 5, 7, 10, figures.
+    Bounds(bounds::Args),
 }
 
 /// Run the parsed command.
@@ -29,5 +32,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Strapdown(a) => strapdown::run(a),
         Command::Demo(a) => demo::run_demo(a),
+        Command::Bounds(a) => bounds::run(a),
     }
 }

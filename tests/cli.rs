@@ -1,0 +1,183 @@
+//! End-to-end tests of the `abins` binary.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn abins(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_abins")).args(args).output().expect("run abins")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("abins-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// The paper's Table 1 (ρ = 0.1 m), as published (SPEC §4).
+const PAPER_TABLE1: [(f64, f64); 10] = [
+    (0.0001, 3.14),
+    (0.00025, 4.96),
+    (0.0005, 7.02),
+    (0.001, 9.93),
+    (0.0025, 15.70),
+    (0.005, 22.20),
+    (0.01, 31.39),
+    (0.025, 49.64),
+    (0.05, 70.21),
+    (0.1, 99.29),
+];
+
+#[test]
+fn val_bounds_reproduces_the_papers_table_1_within_0_1_percent() {
+    let o = abins(&["bounds", "--rho", "0.1", "--format", "csv"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("delta_a_mps2,omega_min_min_dps"));
+    let rows: Vec<(f64, f64)> = lines
+        .map(|l| {
+            let (a, b) = l.split_once(',').expect("two columns");
+            (a.parse().unwrap(), b.parse().unwrap())
+        })
+        .collect();
+    assert_eq!(rows.len(), PAPER_TABLE1.len());
+    for ((d, w), (pd, pw)) in rows.iter().zip(PAPER_TABLE1) {
+        assert_eq!(*d, pd);
+        assert!(((w - pw) / pw).abs() < 1e-3, "dA = {d}: {w} deg/s vs the paper's {pw}");
+    }
+}
+
+#[test]
+fn val_bounds_installation_budget_gives_the_papers_coefficients() {
+    // SPEC §5: |w_O| = 9.81, |ω| = 32 rad/s, ε = 0, ρ = 0.01 m -> 43 δ + 2048 Δρ.
+    let w_dps = format!("{}", 32f64.to_degrees());
+    let o = abins(&["bounds", "--rho", "0.01", "--omega-star", &w_dps, "--format", "csv", "--section", "installation"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    let row: Vec<f64> = text.lines().nth(1).unwrap().split(',').map(|x| x.parse().unwrap()).collect();
+    assert_eq!(row[2].round(), 43.0);
+    assert_eq!(row[3].round(), 2048.0);
+}
+
+#[test]
+fn regress_bounds_plots_and_rejects_bad_input() {
+    let dir = scratch("bounds");
+    let o = abins(&["bounds", "--rho", "0.1", "--plot", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in ["fig3_effective_use.png", "fig4_omega_min_min.png", "fig5_requirement.png"] {
+        let bytes = std::fs::read(dir.join(f)).unwrap();
+        assert_eq!(&bytes[1..4], b"PNG", "{f}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+    let o = abins(&["bounds", "--rho", "-1"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--rho"), "{}", stderr(&o));
+    let o = abins(&["bounds", "--rho", "0.1", "--delta-a", "0"]);
+    assert!(!o.status.success());
+}
+
+#[test]
+fn regress_demo_runs() {
+    let o = abins(&["demo"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("spinning-projectile"));
+}
+
+fn write(path: &Path, text: &str) {
+    std::fs::write(path, text).unwrap();
+}
+
+#[test]
+fn val_strapdown_on_a_csv_log_at_rest_keeps_the_state() {
+    // A level IMU at rest at 55 deg N, heading north, 100 Hz for 60 s: rates
+    // are the Earth rate, the specific force cancels WGS-84 normal gravity.
+    let dir = scratch("strapdown");
+    let lat = 55f64.to_radians();
+    let (w_n, w_d) = (7.292115e-5 * lat.cos(), -7.292115e-5 * lat.sin());
+    // Normal gravity at 55 deg, 100 m (Somigliana + free-air), m/s².
+    let s2 = lat.sin().powi(2);
+    let e2 = 6.694_379_990_14e-3;
+    let g0 = 9.780_325_335_9 * (1.0 + 0.001_931_852_652_41 * s2) / (1.0 - e2 * s2).sqrt();
+    let m = 0.003_449_786_506_84;
+    let f = 1.0 / 298.257_223_563;
+    let a = 6_378_137.0;
+    let g = g0 * (1.0 - 2.0 / a * (1.0 + f + m - 2.0 * f * s2) * 100.0 + 3.0 * 100.0f64.powi(2) / (a * a));
+    let mut csv = String::from("time,gyro_x,gyro_y,gyro_z,accel_x,accel_y,accel_z\n");
+    for k in 0..=6000 {
+        csv += &format!("{},{w_n},0,{w_d},0,0,{}\n", k as f64 * 0.01, -g);
+    }
+    let imu = dir.join("imu.csv");
+    write(&imu, &csv);
+    let nav = dir.join("nav.csv");
+    let o = abins(&[
+        "strapdown",
+        "--imu",
+        imu.to_str().unwrap(),
+        "--out",
+        nav.to_str().unwrap(),
+        "--lat",
+        "55",
+        "--lon",
+        "37",
+        "--alt",
+        "100",
+        "--roll",
+        "0",
+        "--pitch",
+        "0",
+        "--heading",
+        "0",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&nav).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("time,lat,lon,alt,VN,VE,VD,roll,pitch,heading"));
+    let last: Vec<f64> = lines.last().unwrap().split(',').map(|x| x.parse().unwrap()).collect();
+    assert_eq!(last[0], 60.0);
+    // g above is computed to ~1e-12 relative, so 60 s of integration moves
+    // the height by at most ~½ · 1e-11 · 60² m; attitude stays to rounding.
+    assert!((last[1] - 55.0).abs() < 1e-10 && (last[2] - 37.0).abs() < 1e-10, "{last:?}");
+    assert!((last[3] - 100.0).abs() < 1e-6, "{last:?}");
+    for v in &last[4..] {
+        assert!(v.abs() < 1e-7, "{last:?}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn regress_strapdown_bad_input_names_file_and_line_and_leaves_no_output() {
+    let dir = scratch("strapdown-bad");
+    let imu = dir.join("bad.csv");
+    write(&imu, "time,gyro_x,gyro_y,gyro_z,accel_x,accel_y,accel_z\n0,0,0,0,0,0,-9.8\n0.01,0,0,zz,0,0,-9.8\n");
+    let nav = dir.join("nav.csv");
+    let o = abins(&[
+        "strapdown",
+        "--imu",
+        imu.to_str().unwrap(),
+        "--out",
+        nav.to_str().unwrap(),
+        "--lat",
+        "10",
+        "--lon",
+        "20",
+    ]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(err.contains("bad.csv") && err.contains("line 3") && err.contains("gyro_z"), "{err}");
+    assert!(!nav.exists(), "partial output left under the final name");
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1, "temporary file left behind");
+    // Missing required initial position.
+    let o = abins(&["strapdown", "--imu", imu.to_str().unwrap(), "--out", nav.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("lat"), "{}", stderr(&o));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
