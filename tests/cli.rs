@@ -23,6 +23,7 @@ fn stderr(o: &Output) -> String {
 }
 
 /// The paper's Table 1 (ρ = 0.1 m), as published (SPEC §4).
+#[allow(clippy::approx_constant)] // 3.14 deg/s is the paper's number, not π
 const PAPER_TABLE1: [(f64, f64); 10] = [
     (0.0001, 3.14),
     (0.00025, 4.96),

@@ -230,7 +230,6 @@ fn plot(dir: &std::path::Path, a: &Args, deltas: &[f64], t: &Tables) -> anyhow::
                 .collect(),
             mark: Mark::Line,
         }],
-        ..Default::default()
     };
     fig4.write_png(&dir.join("fig4_omega_min_min.png"), 1000, 650)?;
     let fig5 = Chart {
@@ -251,7 +250,6 @@ fn plot(dir: &std::path::Path, a: &Args, deltas: &[f64], t: &Tables) -> anyhow::
                 mark: Mark::Line,
             })
             .collect(),
-        ..Default::default()
     };
     fig5.write_png(&dir.join("fig5_requirement.png"), 1000, 650)?;
     Ok(())
