@@ -1,0 +1,472 @@
+//! Recursive estimator: an (optionally iterated) extended Kalman filter on
+//! `x = (ω, ε, w_O)` (SPEC §8, last item).
+//!
+//! Prediction: `ω⁺ = ω + ε Δt`, `ε⁺ = ε`, `w_O⁺ = w_O`, with white process
+//! noise of spectral densities `q_ω` on ω, `q_ε` (white angular jerk, so
+//! `ε` is a random walk and ω an integrated one) and `q_f` on `w_O` (large
+//! by default: the centre's specific force is re-estimated every sample).
+//!
+//! Measurement: the exact nonlinear equation of SPEC §2 (paper eq. 1),
+//! `A_i = e_i·w_O + (r_i × e_i)·ε + (ω·r_i)(ω·e_i) − |ω|²(r_i·e_i)`, with
+//! white noise σ_i. Its Jacobian row is `e_iᵀ Φ_i` of SPEC §7.
+//!
+//! The readings enter only through SPEC §2's linear form
+//! `A = H_lin x_lin(θ)`, `x_lin = (w_O, ε, W = ωωᵀ)`, so the measurement
+//! cost `‖A − H_lin x_lin‖²_{R⁻¹}` equals
+//! `x_linᵀ K x_lin − 2 x_linᵀ z + const` with the constant 12 × 12
+//! `K = H_linᵀ R⁻¹ H_lin` and the per-sample 12-vector `z = H_linᵀ R⁻¹ A`
+//! (exact, for any geometry, whatever its rank). Each sample therefore costs
+//! one 12 × n product plus fixed 9- and 12-dimensional algebra, whatever n.
+//!
+//! The update is done in information form on the whole batch,
+//! `Λ = P⁻⁻¹ + Jᵀ K J` (`J = ∂x_lin/∂θ`; two 9 × 9 Cholesky factorisations
+//! instead of an n × n innovation inverse or n scalar updates), as a
+//! Gauss–Newton step on the MAP cost; `iterations > 1` relinearises
+//! (iterated EKF). Measured (`benches/solvers.rs`, 24 elements): this batch
+//! form runs about 2–2.5× faster than the same filter with the readings as
+//! 24 sequential scalar updates, and its cost grows with n only through the
+//! 12 × n product.
+//!
+//! The filter carries the sign of ω: the centripetal terms give `ω ωᵀ`, the
+//! tangential ones give ε with its sign, and the prediction ties them. The
+//! global sign comes from the prior; without one the filter starts from
+//! the least-squares solution (SPEC §2) whose sign is arbitrary, and every
+//! solution is flagged `sign_ambiguous` until [`RateSolver::set_rate_prior`].
+
+use crate::common::{check_sample, finite_vec, non_negative, positive, sigmas};
+use crate::least_squares::{LeastSquares, design_matrix};
+use crate::spd;
+use crate::{Quality, QualityFlags, RateSolution, RateSolver, SolverError};
+use abins_sensor_model::ArrayGeometry;
+use nalgebra::{ArrayStorage, Matrix6x3, SMatrix, SVector, Vector3};
+
+type Vector9 = SVector<f64, 9>;
+type Matrix9 = SMatrix<f64, 9, 9>;
+type Vector12 = SVector<f64, 12>;
+type Matrix12 = SMatrix<f64, 12, 12>;
+
+/// Minimum Gauss–Newton iterations at the first sample, where the
+/// linearisation point (prior or least squares) can be far off.
+const FIRST_ITERATIONS: usize = 4;
+
+/// Configuration of a [`Recursive`] estimator.
+#[derive(Debug, Clone)]
+pub struct RecursiveBuilder {
+    geometry: ArrayGeometry,
+    reading_sigma: f64,
+    reading_sigmas: Option<Vec<f64>>,
+    initial_rate: Option<Vector3<f64>>,
+    initial_rate_sigma: f64,
+    q_omega: f64,
+    q_eps: f64,
+    q_f: f64,
+    iterations: usize,
+}
+
+impl RecursiveBuilder {
+    /// One white-noise σ for every reading, m/s² (default 1e-3).
+    pub fn reading_sigma(mut self, sigma_m_s2: f64) -> Self {
+        self.reading_sigma = sigma_m_s2;
+        self
+    }
+
+    /// One σ per element (geometry order), m/s².
+    pub fn reading_sigmas(mut self, sigmas_m_s2: &[f64]) -> Self {
+        self.reading_sigmas = Some(sigmas_m_s2.to_vec());
+        self
+    }
+
+    /// Prior rate at the first sample, rad/s: fixes the global sign.
+    pub fn with_initial_rate(mut self, omega_ib_b: Vector3<f64>) -> Self {
+        self.initial_rate = Some(omega_ib_b);
+        self
+    }
+
+    /// σ of the initial rate (prior or least squares) per component, rad/s
+    /// (default 1).
+    pub fn initial_rate_sigma(mut self, sigma_rad_s: f64) -> Self {
+        self.initial_rate_sigma = sigma_rad_s;
+        self
+    }
+
+    /// Spectral density of white noise on ω, rad/s/√s (default 0).
+    pub fn rate_noise(mut self, q: f64) -> Self {
+        self.q_omega = q;
+        self
+    }
+
+    /// Spectral density of the angular jerk driving ε, rad/s²/√s
+    /// (default 100: ε may change by about `100·sqrt(Δt)` rad/s² a step).
+    pub fn angular_accel_noise(mut self, q: f64) -> Self {
+        self.q_eps = q;
+        self
+    }
+
+    /// Spectral density of the random walk of w_O, m/s²/√s (default 1e3).
+    pub fn specific_force_noise(mut self, q: f64) -> Self {
+        self.q_f = q;
+        self
+    }
+
+    /// Gauss–Newton iterations per sample (default 1 = plain EKF).
+    pub fn iterations(mut self, n: usize) -> Self {
+        self.iterations = n;
+        self
+    }
+
+    /// Precompute and build. Without an initial rate the geometry must
+    /// support [`LeastSquares`] (rank 12), which initialises the filter.
+    pub fn build(self) -> Result<Recursive, SolverError> {
+        let n = self.geometry.len();
+        let sig = sigmas(n, self.reading_sigma, self.reading_sigmas.as_deref())?;
+        let init_sigma = positive("initial_rate_sigma", self.initial_rate_sigma)?;
+        let q_omega = non_negative("rate_noise", self.q_omega)?;
+        let q_eps = non_negative("angular_accel_noise", self.q_eps)?;
+        let q_f = non_negative("specific_force_noise", self.q_f)?;
+        if self.iterations == 0 {
+            return Err(SolverError::InvalidParameter { name: "iterations", value: 0.0, expected: ">= 1" });
+        }
+        if let Some(w) = &self.initial_rate {
+            finite_vec("initial_rate", w)?;
+        }
+        let lsq = match LeastSquares::builder(&self.geometry).reading_sigmas(&sig).build() {
+            Ok(l) => Some(l),
+            Err(e) if self.initial_rate.is_none() => return Err(e),
+            Err(_) => None,
+        };
+        // z-projection Hᵀ R⁻¹ (12 × n, by columns) and K = Hᵀ R⁻¹ H.
+        let h = design_matrix(&self.geometry);
+        let mut zcols = Vec::with_capacity(n);
+        let mut k = Matrix12::zeros();
+        for (i, s) in sig.iter().enumerate() {
+            let row = Vector12::from_iterator(h.row(i).iter().copied());
+            let w = 1.0 / (s * s);
+            k += w * row * row.transpose();
+            zcols.push(w * row);
+        }
+        let mut out = Recursive {
+            zcols,
+            k,
+            init_sigma,
+            q_omega2: q_omega * q_omega,
+            q_eps2: q_eps * q_eps,
+            q_f2: q_f * q_f,
+            iterations: self.iterations,
+            lsq,
+            prior: None,
+            anchored: false,
+            state: None,
+        };
+        out.set_pending(self.initial_rate);
+        Ok(out)
+    }
+}
+
+/// Recursive estimator (see the [module docs](self)).
+#[derive(Debug, Clone)]
+pub struct Recursive {
+    /// Columns of `H_linᵀ R⁻¹`, one per element.
+    zcols: Vec<Vector12>,
+    /// `H_linᵀ R⁻¹ H_lin`.
+    k: Matrix12,
+    init_sigma: f64,
+    q_omega2: f64,
+    q_eps2: f64,
+    q_f2: f64,
+    iterations: usize,
+    lsq: Option<LeastSquares>,
+    prior: Option<Vector3<f64>>,
+    anchored: bool,
+    state: Option<(Vector9, Matrix9)>,
+}
+
+/// Loose initial σ of ε (rad/s²) and w_O (m/s²) when no least squares is
+/// available: the first update determines them.
+const LOOSE_EPS_SIGMA: f64 = 100.0;
+const LOOSE_F_SIGMA: f64 = 100.0;
+
+impl Recursive {
+    /// Start configuring an estimator for `geometry`.
+    pub fn builder(geometry: &ArrayGeometry) -> RecursiveBuilder {
+        RecursiveBuilder {
+            geometry: geometry.clone(),
+            reading_sigma: 1e-3,
+            reading_sigmas: None,
+            initial_rate: None,
+            initial_rate_sigma: 1.0,
+            q_omega: 0.0,
+            q_eps: 100.0,
+            q_f: 1e3,
+            iterations: 1,
+        }
+    }
+
+    /// The full state `(ω, ε, w_O)` and its covariance, once initialised.
+    pub fn state(&self) -> Option<(SVector<f64, 9>, SMatrix<f64, 9, 9>)> {
+        self.state
+    }
+
+    fn set_pending(&mut self, prior: Option<Vector3<f64>>) {
+        self.prior = prior;
+        self.anchored = prior.is_some();
+        self.state = None;
+    }
+
+    /// Initial (x, P) at the first sample.
+    fn initialise(&mut self, readings: &[f64], dt_s: f64) -> Result<(Vector9, Matrix9), SolverError> {
+        let s2 = self.init_sigma * self.init_sigma;
+        let mut p = Matrix9::zeros();
+        let mut x = Vector9::zeros();
+        match &mut self.lsq {
+            Some(lsq) => {
+                match self.prior {
+                    Some(w) => lsq.set_rate_prior(w),
+                    None => lsq.reset(),
+                }
+                let sol = lsq.step(readings, dt_s)?;
+                let eps = sol.epsilon_b.unwrap_or_else(Vector3::zeros);
+                x.fixed_rows_mut::<3>(0).copy_from(&sol.omega_ib_b);
+                x.fixed_rows_mut::<3>(3).copy_from(&eps);
+                x.fixed_rows_mut::<3>(6).copy_from(&sol.f_o_b);
+                // Loose on ε and w_O too: the first update re-estimates them
+                // from the same sample without double counting much.
+                let cov = lsq.linear_covariance();
+                for k in 0..3 {
+                    p[(k, k)] = s2;
+                    p[(3 + k, 3 + k)] = 100.0 * cov[(3 + k, 3 + k)] + 1.0;
+                    p[(6 + k, 6 + k)] = 100.0 * cov[(k, k)] + 1.0;
+                }
+            }
+            None => {
+                // build() guarantees a prior when least squares is absent.
+                let w = self.prior.unwrap_or_else(Vector3::zeros);
+                x.fixed_rows_mut::<3>(0).copy_from(&w);
+                for k in 0..3 {
+                    p[(k, k)] = s2;
+                    p[(3 + k, 3 + k)] = LOOSE_EPS_SIGMA * LOOSE_EPS_SIGMA;
+                    p[(6 + k, 6 + k)] = LOOSE_F_SIGMA * LOOSE_F_SIGMA;
+                }
+            }
+        }
+        if let Some(w) = self.prior {
+            x.fixed_rows_mut::<3>(0).copy_from(&w);
+        }
+        Ok((x, p))
+    }
+
+    /// `F P Fᵀ + Q` for `F = [[I, Δt I, 0], [0, I, 0], [0, 0, I]]`.
+    #[inline(always)]
+    fn predict(&self, x: &mut Vector9, p: &mut Matrix9, dt: f64) {
+        let eps = x.fixed_rows::<3>(3).into_owned();
+        x.fixed_rows_mut::<3>(0).axpy(dt, &eps, 1.0);
+        for c in 0..9 {
+            for r in 0..3 {
+                p[(r, c)] += dt * p[(r + 3, c)];
+            }
+        }
+        for r in 0..9 {
+            for c in 0..3 {
+                p[(r, c)] += dt * p[(r, c + 3)];
+            }
+        }
+        // White angular jerk: ε random walk, ω its integral.
+        let (qe, dt2) = (self.q_eps2, dt * dt);
+        for k in 0..3 {
+            p[(k, k)] += qe * dt2 * dt / 3.0 + self.q_omega2 * dt;
+            p[(k, k + 3)] += qe * dt2 / 2.0;
+            p[(k + 3, k)] += qe * dt2 / 2.0;
+            p[(k + 3, k + 3)] += qe * dt;
+            p[(k + 6, k + 6)] += self.q_f2 * dt;
+        }
+    }
+
+    /// `z = H_linᵀ R⁻¹ A`.
+    #[inline(always)]
+    fn project(&self, readings: &[f64]) -> Vector12 {
+        let mut z = Vector12::zeros();
+        for (c, &a) in self.zcols.iter().zip(readings) {
+            z.axpy(a, c, 1.0);
+        }
+        z
+    }
+
+    /// One Gauss–Newton step of the MAP cost linearised at `xj`; returns
+    /// the new state and the Cholesky factor of the information matrix.
+    #[inline(always)]
+    fn gauss_newton(
+        &self,
+        z: &Vector12,
+        x_pred: &Vector9,
+        lambda_pred: &Matrix9,
+        xj: &Vector9,
+    ) -> Result<(Vector9, [[f64; 9]; 9]), SolverError> {
+        let (wx, wy, wz) = (xj[0], xj[1], xj[2]);
+        // x_lin(θ) = (w_O, ε, W_xx, W_yy, W_zz, W_xy, W_xz, W_yz).
+        let xl = Vector12::from([
+            xj[6],
+            xj[7],
+            xj[8],
+            xj[3],
+            xj[4],
+            xj[5],
+            wx * wx,
+            wy * wy,
+            wz * wz,
+            wx * wy,
+            wx * wz,
+            wy * wz,
+        ]);
+        // ∂W/∂ω.
+        let d = Matrix6x3::new(
+            2.0 * wx,
+            0.0,
+            0.0, //
+            0.0,
+            2.0 * wy,
+            0.0, //
+            0.0,
+            0.0,
+            2.0 * wz, //
+            wy,
+            wx,
+            0.0, //
+            wz,
+            0.0,
+            wx, //
+            0.0,
+            wz,
+            wy,
+        );
+        let r = z - self.k * xl;
+        let mut rhs = Vector9::zeros();
+        rhs.fixed_rows_mut::<3>(0).copy_from(&(d.transpose() * r.fixed_rows::<6>(6)));
+        rhs.fixed_rows_mut::<3>(3).copy_from(&r.fixed_rows::<3>(3));
+        rhs.fixed_rows_mut::<3>(6).copy_from(&r.fixed_rows::<3>(0));
+        rhs -= lambda_pred * (xj - x_pred);
+        // K J by blocks (θ = (ω, ε, w_O)), then Jᵀ (K J).
+        let mut kj = SMatrix::<f64, 12, 9>::zeros();
+        kj.fixed_columns_mut::<3>(0).copy_from(&(self.k.fixed_columns::<6>(6) * d));
+        kj.fixed_columns_mut::<3>(3).copy_from(&self.k.fixed_columns::<3>(3));
+        kj.fixed_columns_mut::<3>(6).copy_from(&self.k.fixed_columns::<3>(0));
+        let mut lambda = *lambda_pred;
+        {
+            let mut b = lambda.fixed_rows_mut::<3>(0);
+            b += d.transpose() * kj.fixed_rows::<6>(6);
+        }
+        {
+            let mut b = lambda.fixed_rows_mut::<3>(3);
+            b += kj.fixed_rows::<3>(3);
+        }
+        {
+            let mut b = lambda.fixed_rows_mut::<3>(6);
+            b += kj.fixed_rows::<3>(0);
+        }
+        // The lower triangle is what the factorisation reads; rows of a
+        // column-major array are its columns, fine for a symmetric matrix.
+        let l = spd::cholesky(&lambda.data.0).ok_or(SolverError::Singular { what: "filter information matrix" })?;
+        let dx = spd::solve(&l, &rhs.data.0[0]);
+        Ok((xj + Vector9::from(dx), l))
+    }
+}
+
+impl RateSolver for Recursive {
+    fn reading_count(&self) -> usize {
+        self.zcols.len()
+    }
+
+    fn step(&mut self, readings: &[f64], dt_s: f64) -> Result<RateSolution, SolverError> {
+        check_sample(readings, self.zcols.len(), dt_s)?;
+        let (x_pred, p_pred, iters) = match self.state {
+            Some((mut x, mut p)) => {
+                self.predict(&mut x, &mut p, dt_s);
+                (x, p, self.iterations)
+            }
+            None => {
+                let (x, p) = self.initialise(readings, dt_s)?;
+                (x, p, self.iterations.max(FIRST_ITERATIONS))
+            }
+        };
+        let lp = spd::cholesky(&p_pred.data.0).ok_or(SolverError::Singular { what: "predicted covariance" })?;
+        let lambda_pred = Matrix9::from_data(ArrayStorage(spd::inverse(&lp)));
+        let z = self.project(readings);
+        let mut xj = x_pred;
+        let mut chol = None;
+        for _ in 0..iters {
+            let (xn, c) = self.gauss_newton(&z, &x_pred, &lambda_pred, &xj)?;
+            xj = xn;
+            chol = Some(c);
+        }
+        let p = match chol {
+            Some(c) => Matrix9::from_data(ArrayStorage(spd::inverse(&c))),
+            None => {
+                return Err(SolverError::Singular { what: "filter information matrix" });
+            }
+        };
+        if xj.iter().any(|v| !v.is_finite()) {
+            return Err(SolverError::Singular { what: "filter update (non-finite state)" });
+        }
+        let p = 0.5 * (p + p.transpose());
+        self.state = Some((xj, p));
+        self.prior = None;
+
+        let omega = Vector3::new(xj[0], xj[1], xj[2]);
+        let omega_cov = p.fixed_view::<3, 3>(0, 0).into_owned();
+        let norm2 = omega.norm_squared();
+        Ok(RateSolution {
+            f_o_b: Vector3::new(xj[6], xj[7], xj[8]),
+            omega_ib_b: omega,
+            epsilon_b: Some(Vector3::new(xj[3], xj[4], xj[5])),
+            quality: Quality {
+                omega_cov,
+                flags: QualityFlags {
+                    negative_square_clamped: false,
+                    sign_ambiguous: !self.anchored,
+                    below_effective_use: omega_cov.trace() > 0.25 * norm2,
+                },
+            },
+        })
+    }
+
+    fn set_rate_prior(&mut self, omega_ib_b: Vector3<f64>) {
+        self.set_pending(Some(omega_ib_b));
+    }
+
+    fn reset(&mut self) {
+        self.set_pending(None);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use abins_sensor_model::SensingElement;
+
+    fn six_radial() -> ArrayGeometry {
+        let els = (0..6)
+            .map(|i| {
+                let mut e = Vector3::zeros();
+                e[i % 3] = if i < 3 { 1.0 } else { -1.0 };
+                SensingElement { position_m: e * 0.1, axis: e }
+            })
+            .collect();
+        ArrayGeometry::try_new(els).unwrap()
+    }
+
+    #[test]
+    fn rank_deficient_needs_a_prior_and_then_runs() {
+        let g = six_radial();
+        assert!(matches!(Recursive::builder(&g).build(), Err(SolverError::RankDeficient { .. })));
+        let w = Vector3::new(20.0, -3.0, 1.0);
+        let mut r = Recursive::builder(&g).with_initial_rate(w * 1.05).build().unwrap();
+        // Ideal readings, ε = 0 (it is unobservable here anyway).
+        let a: Vec<f64> = g.elements().iter().map(|el| (w.cross(&w.cross(&el.position_m))).dot(&el.axis)).collect();
+        let mut sol = r.step(&a, 1e-3).unwrap();
+        for _ in 0..200 {
+            sol = r.step(&a, 1e-3).unwrap();
+        }
+        assert!((sol.omega_ib_b - w).norm() < 1e-6 * w.norm(), "{}", sol.omega_ib_b);
+        assert!(r.step(&a[..5], 1e-3).is_err());
+        assert!(r.step(&a, -1.0).is_err());
+        assert!(Recursive::builder(&g).with_initial_rate(w).iterations(0).build().is_err());
+    }
+}
