@@ -2,6 +2,8 @@
 //! the command line; each command lives in `cli/`.
 
 mod cli;
+mod pipeline;
+mod simulate;
 
 use clap::Parser;
 

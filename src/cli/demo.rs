@@ -57,8 +57,104 @@ fn run(traj: &Trajectory, rate_hz: f64, input: ImuInput) -> anyhow::Result<Worst
     Ok(worst)
 }
 
+/// Navigation-grade sensors (10 µg-class accelerometers placed to 10 µm,
+/// 0.01 °/h-class gyros), to set beside the MEMS-grade presets.
+fn navigation_grade() -> (abins_sensor_model::ErrorSpec, abins_sensor_model::GyroErrorSpec) {
+    let deg = std::f64::consts::PI / 180.0;
+    let accel = abins_sensor_model::ErrorSpec {
+        bias_mps2: 1e-4,
+        scale_ppm: 20.0,
+        cross_axis: 2e-5,
+        noise_density_mps2_per_sqrt_hz: 2e-5,
+        bias_random_walk_mps2_per_sqrt_s: 1e-6,
+        bounded_mps2: 0.0,
+        quantization_mps2: 1e-6,
+        range_mps2: Some(50.0 * 9.80665),
+        position_error_m: 1e-5,
+        axis_error_rad: 1e-5,
+    };
+    let gyro = abins_sensor_model::GyroErrorSpec {
+        bias_rad_s: 0.01 * deg / 3600.0,
+        scale_ppm: 10.0,
+        noise_density_rad_s_per_sqrt_hz: 0.002 * deg / 60.0,
+        bias_random_walk_rad_s_per_sqrt_s: 0.0,
+        bounded_rad_s: 0.0,
+        quantization_rad_s: 1e-8,
+        range_rad_s: Some(3000.0 * deg),
+    };
+    (accel, gyro)
+}
+
+/// The paper's block on a spinning projectile, through both chains.
+fn accelerometric(rate_hz: f64, seed: u64) -> anyhow::Result<()> {
+    use abins_sensor_model::{ErrorSpec, GyroErrorSpec};
+    let duration =
+        Trajectory::try_new(&Scenario::named("spinning-projectile").context("built-in scenario")?)?.duration_s();
+    println!(
+        "The paper's six radial accelerometers (rho = 0.1 m) on a projectile spinning at 5 rev/s, {rate_hz} Hz, {duration} s:\n"
+    );
+    println!(
+        "{:<18} {:<30} {:>16} {:>13} {:>13} {:>13} {:>13}",
+        "sensors", "chain", "rate RMSE deg/s", "att. max deg", "horiz. max m", "vert. max m", "vel. max m/s"
+    );
+    let (nav_accel, nav_gyro) = navigation_grade();
+    for (grade, accel, gyro) in
+        [("MEMS", ErrorSpec::realistic(), GyroErrorSpec::realistic()), ("navigation-grade", nav_accel, nav_gyro)]
+    {
+        accelerometric_grade(grade, &accel, &gyro, rate_hz, seed)?;
+    }
+    println!();
+    Ok(())
+}
+
+fn accelerometric_grade(
+    grade: &str,
+    accel_errors: &abins_sensor_model::ErrorSpec,
+    gyro_errors: &abins_sensor_model::GyroErrorSpec,
+    rate_hz: f64,
+    seed: u64,
+) -> anyhow::Result<()> {
+    use crate::pipeline::{ChainErrors, Chains, SolverChoice, build_solver};
+    use crate::simulate::Simulation;
+    use abins_sensor_model::ArrayGeometry;
+
+    let traj = Trajectory::try_new(&Scenario::named("spinning-projectile").context("built-in scenario")?)?;
+    let geometry = ArrayGeometry::six_radial(0.1)?;
+    let sim = Simulation::try_new(traj, geometry.clone(), accel_errors, gyro_errors, rate_hz, seed)?;
+    let truth0 = sim.trajectory().state_at(0.0);
+    let sigma = abins_sensor_model::white_noise_sigma(accel_errors.noise_density_mps2_per_sqrt_hz, rate_hz)?;
+    let solver = build_solver(SolverChoice::ClosedForm, &geometry, sigma, Some(truth0.omega_ib_b))?;
+    let earth = EarthModel::Wgs84 { gravity: sim.trajectory().gravity_model() };
+    let mut chains = Chains::try_new(solver, truth0.nav_state(), earth, true, 1.0 / rate_hz)?;
+    let (mut accel_vs_truth, mut gyro_vs_truth, mut accel_vs_gyro) =
+        (ChainErrors::default(), ChainErrors::default(), ChainErrors::default());
+    for s in sim {
+        let s = s?;
+        let step = chains.step(s.time_s, &s.readings.values_mps2, Some(s.gyro.omega_ib_b))?;
+        let truth = s.truth.nav_state();
+        let w_hat = step.solution.omega_ib_b;
+        accel_vs_truth.add(Some((w_hat - s.truth.omega_ib_b).norm()), &step.accel.difference(&truth));
+        if let Some(g) = &step.gyro {
+            gyro_vs_truth.add(Some((s.gyro.omega_ib_b - s.truth.omega_ib_b).norm()), &g.difference(&truth));
+            accel_vs_gyro.add(Some((w_hat - s.gyro.omega_ib_b).norm()), &step.accel.difference(g));
+        }
+    }
+    for (label, e) in [
+        ("accelerometric vs truth", &accel_vs_truth),
+        ("gyro-based vs truth", &gyro_vs_truth),
+        ("accelerometric vs gyro-based", &accel_vs_gyro),
+    ] {
+        println!(
+            "{:<18} {:<30} {:>16.4} {:>13.4} {:>13.3} {:>13.3} {:>13.4}",
+            grade, label, e.rate_dps.rmse, e.attitude_deg.max, e.horizontal_m.max, e.vertical_m.max, e.velocity_mps.max
+        );
+    }
+    Ok(())
+}
+
 pub fn run_demo(_a: Args) -> anyhow::Result<()> {
-    println!("abins demo: exact truth motion -> ideal IMU -> strapdown chain -> error against truth\n");
+    accelerometric(1000.0, 1)?;
+    println!("The gyro-based chain alone on exact truth (ideal IMU) -> error against truth:\n");
     println!(
         "{:<22} {:>7} {:>6} {:<24} {:>13} {:>13} {:>13} {:>13}",
         "scenario", "rate Hz", "time s", "input", "horiz. m", "vert. m", "vel. m/s", "att. deg"
@@ -86,6 +182,5 @@ pub fn run_demo(_a: Args) -> anyhow::Result<()> {
             );
         }
     }
-    println!("\nThe accelerometer-array (gyro-free) chain joins this table as the solver stages land.");
     Ok(())
 }

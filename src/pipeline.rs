@@ -1,0 +1,168 @@
+//! The two chains on one stream of array samples:
+//!
+//! * accelerometric: readings → angular-rate solver → (ω, w_O) → strapdown;
+//! * gyro-based (where the log has gyros): gyro rates + the solver's w_O →
+//!   the same strapdown, so the two differ only in where ω comes from;
+//!
+//! and the error statistics of each against the other and against truth.
+
+use abins_angular_rate::{ClosedFormSixRadial, LeastSquares, RateSolution, RateSolver, Recursive};
+use abins_attitude::{RateAlgorithm, RateSample};
+use abins_navigation::{EarthModel, ImuInput, NavState, StateDifference, Strapdown};
+use abins_sensor_model::ArrayGeometry;
+use anyhow::Context;
+use nalgebra::Vector3;
+use serde::Serialize;
+
+/// Which angular-rate solver the accelerometric chain uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SolverChoice {
+    /// SPEC §3 closed form (the six radial accelerometers only).
+    ClosedForm,
+    /// SPEC §2 linear least squares (12 or more independent elements).
+    Lsq,
+    /// Recursive estimator (EKF with ω_{k+1} = ω_k + ε_k Δt).
+    Recursive,
+}
+
+/// Build the chosen solver for a geometry. `sigma_mps2` is the per-reading
+/// noise the solver assumes; `prior` anchors the sign of ω (SPEC §8).
+pub fn build_solver(
+    choice: SolverChoice,
+    geometry: &ArrayGeometry,
+    sigma_mps2: f64,
+    prior: Option<Vector3<f64>>,
+) -> anyhow::Result<Box<dyn RateSolver>> {
+    Ok(match choice {
+        SolverChoice::ClosedForm => {
+            let mut b = ClosedFormSixRadial::builder(geometry).reading_sigma(sigma_mps2);
+            if let Some(w) = prior {
+                b = b.with_initial_rate(w);
+            }
+            Box::new(b.build().context("closed-form solver (needs the six radial accelerometers of SPEC §3)")?)
+        }
+        SolverChoice::Lsq => {
+            let mut b = LeastSquares::builder(geometry).reading_sigma(sigma_mps2);
+            if let Some(w) = prior {
+                b = b.with_initial_rate(w);
+            }
+            Box::new(b.build().context("least-squares solver (needs 12 or more independent elements)")?)
+        }
+        SolverChoice::Recursive => {
+            let mut b = Recursive::builder(geometry).reading_sigma(sigma_mps2);
+            if let Some(w) = prior {
+                b = b.with_initial_rate(w);
+            }
+            Box::new(b.build().context("recursive solver")?)
+        }
+    })
+}
+
+/// Root-mean-square and maximum of a non-negative error series.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct ErrorStat {
+    /// Samples accumulated.
+    pub count: u64,
+    /// √(mean of squares).
+    pub rmse: f64,
+    /// Largest value.
+    pub max: f64,
+    #[serde(skip)]
+    sum_sq: f64,
+}
+
+impl ErrorStat {
+    /// Add one error value (non-finite values are counted as the maximum
+    /// being infinite, never silently dropped).
+    pub fn add(&mut self, e: f64) {
+        self.count += 1;
+        self.sum_sq += e * e;
+        self.max = if e.is_nan() { f64::INFINITY } else { self.max.max(e) };
+        self.rmse = (self.sum_sq / self.count as f64).sqrt();
+    }
+}
+
+/// The statistics of one chain against one reference.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct ChainErrors {
+    /// |ω − ω_ref|, deg/s.
+    pub rate_dps: ErrorStat,
+    /// Attitude difference angle, deg.
+    pub attitude_deg: ErrorStat,
+    /// Horizontal position difference, m.
+    pub horizontal_m: ErrorStat,
+    /// Vertical position difference, m.
+    pub vertical_m: ErrorStat,
+    /// Velocity difference magnitude, m/s.
+    pub velocity_mps: ErrorStat,
+}
+
+impl ChainErrors {
+    /// Accumulate one sample's differences.
+    pub fn add(&mut self, rate_error_radps: Option<f64>, d: &StateDifference) {
+        if let Some(e) = rate_error_radps {
+            self.rate_dps.add(e.to_degrees());
+        }
+        self.attitude_deg.add(d.attitude_angle_rad().to_degrees());
+        self.horizontal_m.add(d.horizontal_m());
+        self.vertical_m.add(d.down_m.abs());
+        self.velocity_mps.add(d.v_n_mps.norm());
+    }
+}
+
+/// What one step of both chains produced.
+#[derive(Debug, Clone, Copy)]
+pub struct Step {
+    /// The solver's output for this sample.
+    pub solution: RateSolution,
+    /// Accelerometric navigation state.
+    pub accel: NavState,
+    /// Gyro-based navigation state, where the log has gyros.
+    pub gyro: Option<NavState>,
+}
+
+/// Both chains, stepped sample by sample.
+pub struct Chains {
+    solver: Box<dyn RateSolver>,
+    accel_ins: Strapdown,
+    gyro_ins: Option<Strapdown>,
+    last_time_s: Option<f64>,
+    nominal_dt_s: f64,
+}
+
+impl Chains {
+    /// Start both chains from `initial` (at the first sample's time).
+    pub fn try_new(
+        solver: Box<dyn RateSolver>,
+        initial: NavState,
+        earth: EarthModel,
+        with_gyro: bool,
+        nominal_dt_s: f64,
+    ) -> anyhow::Result<Self> {
+        let input = ImuInput::Rates(RateAlgorithm::Quadratic);
+        let accel_ins = Strapdown::try_new(initial, earth, input)?;
+        let gyro_ins = if with_gyro { Some(Strapdown::try_new(initial, earth, input)?) } else { None };
+        Ok(Chains { solver, accel_ins, gyro_ins, last_time_s: None, nominal_dt_s })
+    }
+
+    /// One array sample: `readings` in geometry order (m/s²), optional gyro rates (rad/s, array axes).
+    pub fn step(&mut self, time_s: f64, readings: &[f64], gyro_b: Option<Vector3<f64>>) -> anyhow::Result<Step> {
+        let dt = self.last_time_s.map_or(self.nominal_dt_s, |t| time_s - t);
+        let solution =
+            self.solver.step(readings, dt).with_context(|| format!("angular-rate solver at t = {time_s} s"))?;
+        self.last_time_s = Some(time_s);
+        let accel = *self
+            .accel_ins
+            .push_rate(&RateSample { time_s, omega_ib_b: solution.omega_ib_b, f_b: solution.f_o_b })
+            .with_context(|| format!("accelerometric strapdown at t = {time_s} s"))?;
+        let gyro = match (&mut self.gyro_ins, gyro_b) {
+            (Some(ins), Some(w)) => Some(
+                *ins.push_rate(&RateSample { time_s, omega_ib_b: w, f_b: solution.f_o_b })
+                    .with_context(|| format!("gyro strapdown at t = {time_s} s"))?,
+            ),
+            _ => None,
+        };
+        Ok(Step { solution, accel, gyro })
+    }
+}
