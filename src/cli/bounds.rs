@@ -140,11 +140,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         },
         Format::Text => print_text(&mut out, &a, &t),
     };
-    // A closed pipe (`abins bounds | head`) is not a failure.
-    match written {
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => return Ok(()),
-        other => other.context("writing to standard output")?,
-    }
+    written.context("writing to standard output")?;
     if let Some(dir) = &a.plot {
         plot(dir, &a, &deltas, &t)?;
         eprintln!("figures written to {}", dir.display());

@@ -57,34 +57,6 @@ fn run(traj: &Trajectory, rate_hz: f64, input: ImuInput) -> anyhow::Result<Worst
     Ok(worst)
 }
 
-/// Navigation-grade sensors (10 µg-class accelerometers placed to 10 µm,
-/// 0.01 °/h-class gyros), to set beside the MEMS-grade presets.
-fn navigation_grade() -> (abins_sensor_model::ErrorSpec, abins_sensor_model::GyroErrorSpec) {
-    let deg = std::f64::consts::PI / 180.0;
-    let accel = abins_sensor_model::ErrorSpec {
-        bias_mps2: 1e-4,
-        scale_ppm: 20.0,
-        cross_axis: 2e-5,
-        noise_density_mps2_per_sqrt_hz: 2e-5,
-        bias_random_walk_mps2_per_sqrt_s: 1e-6,
-        bounded_mps2: 0.0,
-        quantization_mps2: 1e-6,
-        range_mps2: Some(50.0 * 9.80665),
-        position_error_m: 1e-5,
-        axis_error_rad: 1e-5,
-    };
-    let gyro = abins_sensor_model::GyroErrorSpec {
-        bias_rad_s: 0.01 * deg / 3600.0,
-        scale_ppm: 10.0,
-        noise_density_rad_s_per_sqrt_hz: 0.002 * deg / 60.0,
-        bias_random_walk_rad_s_per_sqrt_s: 0.0,
-        bounded_rad_s: 0.0,
-        quantization_rad_s: 1e-8,
-        range_rad_s: Some(3000.0 * deg),
-    };
-    (accel, gyro)
-}
-
 /// The paper's block on a spinning projectile, through both chains.
 fn accelerometric(rate_hz: f64, seed: u64) -> anyhow::Result<()> {
     use abins_sensor_model::{ErrorSpec, GyroErrorSpec};
@@ -97,10 +69,10 @@ fn accelerometric(rate_hz: f64, seed: u64) -> anyhow::Result<()> {
         "{:<18} {:<30} {:>16} {:>13} {:>13} {:>13} {:>13}",
         "sensors", "chain", "rate RMSE deg/s", "att. max deg", "horiz. max m", "vert. max m", "vel. max m/s"
     );
-    let (nav_accel, nav_gyro) = navigation_grade();
-    for (grade, accel, gyro) in
-        [("MEMS", ErrorSpec::realistic(), GyroErrorSpec::realistic()), ("navigation-grade", nav_accel, nav_gyro)]
-    {
+    for (grade, accel, gyro) in [
+        ("MEMS", ErrorSpec::realistic(), GyroErrorSpec::realistic()),
+        ("navigation-grade", ErrorSpec::navigation_grade(), GyroErrorSpec::navigation_grade()),
+    ] {
         accelerometric_grade(grade, &accel, &gyro, rate_hz, seed)?;
     }
     println!();

@@ -2,7 +2,11 @@
 
 mod bounds;
 mod demo;
+mod errors;
+mod info;
 mod init;
+mod replay;
+mod simulate;
 mod strapdown;
 
 use clap::{Parser, Subcommand};
@@ -25,6 +29,12 @@ enum Command {
     Demo(demo::Args),
     /// The paper's error analysis for a block size: Table 1, eqs. 5, 7, 10, figures.
     Bounds(bounds::Args),
+    /// Simulate a trajectory through an accelerometer array into an MCAP log.
+    Simulate(simulate::Args),
+    /// Replay an array log through the accelerometric and gyro-based chains.
+    Replay(replay::Args),
+    /// Topics, schemas, counts, rates, time span and geometry of an MCAP file.
+    Info(info::Args),
 }
 
 /// Run the parsed command.
@@ -33,5 +43,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Strapdown(a) => strapdown::run(a),
         Command::Demo(a) => demo::run_demo(a),
         Command::Bounds(a) => bounds::run(a),
+        Command::Simulate(a) => simulate::run(a),
+        Command::Replay(a) => replay::run(a),
+        Command::Info(a) => info::run(a),
     }
 }

@@ -1,5 +1,5 @@
 //! The crate's error type: every variant names the file and, where it
-//! applies, the line.
+//! applies, the line (CSV) or the topic and message index (MCAP).
 
 use std::path::PathBuf;
 
@@ -30,6 +30,44 @@ pub enum ReplayError {
         path: PathBuf,
         /// One-based line number in the file.
         line: u64,
+        /// What is wrong.
+        message: String,
+    },
+    /// The MCAP container is unreadable (truncated, bad CRC, corrupt chunk,
+    /// unsupported compression) or could not be written.
+    #[error("{path}: {message}")]
+    Mcap {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// One message on one topic is unusable (bad CDR, wrong length, unknown
+    /// schema, time going backwards).
+    #[error("{path}: topic {topic}, message {index} (0-based, per topic): {message}")]
+    Message {
+        /// The file.
+        path: PathBuf,
+        /// The topic.
+        topic: String,
+        /// Zero-based index of the message among that topic's messages.
+        index: u64,
+        /// What is wrong.
+        message: String,
+    },
+    /// A geometry file or embedded geometry record is invalid.
+    #[error("{path}: {message}")]
+    Geometry {
+        /// The file (or the MCAP that embeds the geometry).
+        path: PathBuf,
+        /// What is wrong, naming the entry.
+        message: String,
+    },
+    /// A CDR buffer is truncated or malformed (callers add file and topic).
+    #[error("CDR byte {offset}: {message}")]
+    Cdr {
+        /// Byte offset in the serialized message, header included.
+        offset: usize,
         /// What is wrong.
         message: String,
     },

@@ -1,15 +1,33 @@
 #![doc = include_str!("../README.md")]
 #![deny(missing_docs)]
 
+pub mod cdr;
+mod csv_array;
 mod csv_imu;
 mod csv_nav;
 mod error;
+mod geometry_file;
+mod mcap_in;
+mod mcap_info;
+mod mcap_out;
 mod output;
+pub mod ros2;
 
+pub use csv_array::{CsvArrayReader, CsvArrayRow};
 pub use csv_imu::{ImuCsvReader, ImuForm, ImuRecord};
 pub use csv_nav::{ImuCsvWriter, NAV_HEADER, NavCsvWriter};
 pub use error::ReplayError;
+pub use geometry_file::{
+    GEOMETRY_FORMAT, GEOMETRY_METADATA_NAME, GEOMETRY_VERSION, GeometryFile, ImuTopic, MIMU_METADATA_NAME,
+};
+pub use mcap_in::{
+    ArrayLogReader, ArraySample, GYRO_SATURATION_FRACTION, ReaderOptions, ReplayStats, SKIP_DOUBLE_IN_GROUP,
+    SKIP_INCOMPLETE_GROUP, SKIP_LATE_MESSAGE, SKIP_NON_FINITE, SKIP_REPEATED_STAMP,
+};
+pub use mcap_info::{McapSummary, TopicSummary, geometry_from_mcap, mcap_info};
+pub use mcap_out::{ChannelId, McapOut};
 pub use output::AtomicFile;
+pub use ros2::RosMessage;
 
 #[cfg(test)]
 mod tests {

@@ -70,6 +70,21 @@ impl GyroErrorSpec {
         }
     }
 
+    /// A navigation-grade gyro: bias σ 0.01 °/h, scale σ 10 ppm,
+    /// 0.002 °/√h angle random walk, ±3000 °/s.
+    pub fn navigation_grade() -> Self {
+        let deg = std::f64::consts::PI / 180.0;
+        GyroErrorSpec {
+            bias_rad_s: 0.01 * deg / 3600.0,
+            scale_ppm: 10.0,
+            noise_density_rad_s_per_sqrt_hz: 0.002 * deg / 60.0,
+            bias_random_walk_rad_s_per_sqrt_s: 0.0,
+            bounded_rad_s: 0.0,
+            quantization_rad_s: 1e-8,
+            range_rad_s: Some(3000.0 * deg),
+        }
+    }
+
     /// `Err` naming the first field that is negative or not finite.
     pub fn validate(&self) -> Result<(), SensorError> {
         check_non_negative("bias_rad_s", self.bias_rad_s)?;

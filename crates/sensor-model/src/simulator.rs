@@ -117,6 +117,25 @@ impl ErrorSpec {
         }
     }
 
+    /// A navigation-grade array: bias σ 10 µg, scale σ 20 ppm, cross-axis σ
+    /// 2e-5, 2 µg/√Hz-class noise (2e-5 (m/s²)/√Hz), 1e-6 (m/s²)/√s bias
+    /// random walk, 1e-6 m/s² LSB, ±50 g, placement within 10 µm and axes
+    /// within 10 µrad: the grade the paper's requirements point to.
+    pub fn navigation_grade() -> Self {
+        ErrorSpec {
+            bias_mps2: 1e-4,
+            scale_ppm: 20.0,
+            cross_axis: 2e-5,
+            noise_density_mps2_per_sqrt_hz: 2e-5,
+            bias_random_walk_mps2_per_sqrt_s: 1e-6,
+            bounded_mps2: 0.0,
+            quantization_mps2: 1e-6,
+            range_mps2: Some(50.0 * 9.80665),
+            position_error_m: 1e-5,
+            axis_error_rad: 1e-5,
+        }
+    }
+
     /// `Err` naming the first field that is negative or not finite.
     pub fn validate(&self) -> Result<(), SensorError> {
         check_non_negative("bias_mps2", self.bias_mps2)?;

@@ -1,0 +1,155 @@
+//! Accelerometer-array logs as CSV: `time` (s), then one column per
+//! single-axis accelerometer in geometry order (m/s², any names), and
+//! optionally `gyro_x,gyro_y,gyro_z` (rad/s, array axes) as the gyro-based
+//! truth. Streamed row by row.
+
+use crate::error::ReplayError;
+use nalgebra::Vector3;
+use std::fs::File;
+use std::io::BufReader;
+use std::path::{Path, PathBuf};
+
+/// One row of an array log.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CsvArrayRow {
+    /// Sample time, s.
+    pub time_s: f64,
+    /// Readings, m/s², geometry order.
+    pub readings_mps2: Vec<f64>,
+    /// Gyro rates, rad/s, where the log has them.
+    pub gyro_b: Option<Vector3<f64>>,
+}
+
+/// Streaming reader of an array CSV log.
+pub struct CsvArrayReader {
+    path: PathBuf,
+    reader: csv::Reader<BufReader<File>>,
+    time_col: usize,
+    accel_cols: Vec<usize>,
+    gyro_cols: Option<[usize; 3]>,
+    record: csv::StringRecord,
+    previous_time_s: Option<f64>,
+    names: Vec<String>,
+}
+
+impl std::fmt::Debug for CsvArrayReader {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CsvArrayReader")
+            .field("path", &self.path)
+            .field("accelerometers", &self.accel_cols.len())
+            .finish()
+    }
+}
+
+impl CsvArrayReader {
+    /// Open `path`; it must have `time` and exactly `elements` accelerometer
+    /// columns (every column that is not `time` or `gyro_*`).
+    pub fn open(path: &Path, elements: usize) -> Result<Self, ReplayError> {
+        let file = File::open(path).map_err(|source| ReplayError::Io { path: path.to_owned(), source })?;
+        let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(BufReader::new(file));
+        let header_err = |message: String| ReplayError::Header { path: path.to_owned(), message };
+        let headers = reader.headers().map_err(|e| header_err(e.to_string()))?.clone();
+        let names: Vec<String> = headers.iter().map(str::to_owned).collect();
+        let time_col = names.iter().position(|h| h == "time").ok_or_else(|| header_err("no `time` column".into()))?;
+        let gyro: Vec<Option<usize>> =
+            ["gyro_x", "gyro_y", "gyro_z"].iter().map(|g| names.iter().position(|h| h == g)).collect();
+        let gyro_cols = match gyro.as_slice() {
+            [Some(x), Some(y), Some(z)] => Some([*x, *y, *z]),
+            [None, None, None] => None,
+            _ => return Err(header_err("gyro columns must be all of gyro_x, gyro_y, gyro_z or none".into())),
+        };
+        let accel_cols: Vec<usize> =
+            (0..names.len()).filter(|&i| i != time_col && !names[i].starts_with("gyro_")).collect();
+        if accel_cols.len() != elements {
+            return Err(header_err(format!(
+                "the geometry has {elements} accelerometers but the log has {} accelerometer columns",
+                accel_cols.len()
+            )));
+        }
+        Ok(CsvArrayReader {
+            path: path.to_owned(),
+            reader,
+            time_col,
+            accel_cols,
+            gyro_cols,
+            record: csv::StringRecord::new(),
+            previous_time_s: None,
+            names,
+        })
+    }
+
+    /// Whether the log has gyro columns.
+    pub fn has_gyro(&self) -> bool {
+        self.gyro_cols.is_some()
+    }
+
+    /// The next row, `Ok(None)` at the end. Non-numeric, non-finite or
+    /// missing fields and times that do not increase are errors naming the line.
+    pub fn next_row(&mut self) -> Result<Option<CsvArrayRow>, ReplayError> {
+        let more = self.reader.read_record(&mut self.record).map_err(|e| ReplayError::Row {
+            path: self.path.clone(),
+            line: e.position().map_or(0, |p| p.line()),
+            message: e.to_string(),
+        })?;
+        if !more {
+            return Ok(None);
+        }
+        let line = self.record.position().map_or(0, |p| p.line());
+        let field = |col: usize| -> Result<f64, ReplayError> {
+            let err = |message: String| ReplayError::Row { path: self.path.clone(), line, message };
+            let name = &self.names[col];
+            let text = self.record.get(col).ok_or_else(|| err(format!("missing field `{name}`")))?;
+            let x: f64 = text.parse().map_err(|_| err(format!("`{name}` = {text:?} is not a number")))?;
+            if x.is_finite() { Ok(x) } else { Err(err(format!("`{name}` = {text} is not finite"))) }
+        };
+        let time_s = field(self.time_col)?;
+        if let Some(prev) = self.previous_time_s
+            && time_s <= prev
+        {
+            return Err(ReplayError::Row {
+                path: self.path.clone(),
+                line,
+                message: format!("time {time_s} s does not increase (previous row: {prev} s)"),
+            });
+        }
+        let readings_mps2 = self.accel_cols.iter().map(|&c| field(c)).collect::<Result<Vec<_>, _>>()?;
+        let gyro_b = match self.gyro_cols {
+            Some([x, y, z]) => Some(Vector3::new(field(x)?, field(y)?, field(z)?)),
+            None => None,
+        };
+        self.previous_time_s = Some(time_s);
+        Ok(Some(CsvArrayRow { time_s, readings_mps2, gyro_b }))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn temp(name: &str, content: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("abins-csv-array-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join(name);
+        std::fs::write(&p, content).unwrap();
+        p
+    }
+
+    #[test]
+    fn regress_reads_rows_and_checks_the_column_count() {
+        let p = temp("ok.csv", "time,a1,a2,gyro_x,gyro_y,gyro_z\n0,1,2,0.1,0.2,0.3\n0.01,3,4,0,0,0\n");
+        let mut r = CsvArrayReader::open(&p, 2).unwrap();
+        assert!(r.has_gyro());
+        let row = r.next_row().unwrap().unwrap();
+        assert_eq!(row.readings_mps2, vec![1.0, 2.0]);
+        assert_eq!(row.gyro_b, Some(Vector3::new(0.1, 0.2, 0.3)));
+        assert!(r.next_row().unwrap().is_some());
+        assert!(r.next_row().unwrap().is_none());
+        let msg = CsvArrayReader::open(&p, 6).unwrap_err().to_string();
+        assert!(msg.contains("6 accelerometers") && msg.contains("2 accelerometer columns"), "{msg}");
+        let p = temp("bad.csv", "time,a1,a2\n0,1,2\n0.01,inf,4\n");
+        let mut r = CsvArrayReader::open(&p, 2).unwrap();
+        r.next_row().unwrap();
+        let msg = r.next_row().unwrap_err().to_string();
+        assert!(msg.contains("line 3") && msg.contains("a1") && msg.contains("not finite"), "{msg}");
+    }
+}

@@ -1,0 +1,926 @@
+//! Streaming MCAP input: the topics named by a [`GeometryFile`] become one
+//! [`ArraySample`] per sampling instant.
+//!
+//! The file is read front to back through mcap's sans-io linear reader with
+//! chunk CRCs checked; only the current record (at most one decompressed
+//! chunk) and a small window of open sample groups are held in memory.
+//!
+//! Grouping: IMU topics (`sensor_msgs/msg/Imu`), the array topic
+//! (`abins_msgs/msg/AccelerometerArray`) and the reference gyro
+//! (`sensor_msgs/msg/Imu`) are matched by `header.stamp` within
+//! [`ReaderOptions::stamp_tolerance_s`] of the first message of a group.
+//! A group is emitted once every accelerometer topic has contributed (and
+//! the reference gyro, if configured, has too; a group that gets all its
+//! accelerometers but no gyro before it leaves the window is emitted with
+//! `gyro_truth_b = None`).
+//!
+//! Message indices in errors count each topic's messages from 0 in file order.
+
+use crate::error::ReplayError;
+use crate::geometry_file::GeometryFile;
+use crate::mcap_out::error_chain;
+use crate::ros2::{AccelerometerArray, Imu, RosMessage};
+use mcap::records::{Record, op};
+use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+use nalgebra::{Matrix3, Vector3};
+use serde::Serialize;
+use std::collections::{BTreeMap, HashMap, VecDeque};
+use std::fs::File;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+/// Skip reason: a message repeats its topic's previous `header.stamp` (the
+/// message is dropped).
+pub const SKIP_REPEATED_STAMP: &str = "repeated_stamp";
+/// Skip reason: a message holds a NaN or infinite value (the message is dropped).
+pub const SKIP_NON_FINITE: &str = "non_finite_reading";
+/// Skip reason: a group left the window without all accelerometer topics (the sample is dropped).
+pub const SKIP_INCOMPLETE_GROUP: &str = "incomplete_group";
+/// Skip reason: a message arrived for an instant already emitted or dropped (the message is dropped).
+pub const SKIP_LATE_MESSAGE: &str = "late_message";
+/// Skip reason: a second message of one topic fell within the stamp
+/// tolerance of the same group (the message is dropped).
+pub const SKIP_DOUBLE_IN_GROUP: &str = "double_in_group";
+
+/// Fraction of the nominal gyro range treated as saturated. A 16-bit
+/// ±2000 °/s gyro at 16.4 LSB/(°/s) tops out at 32767/16.4 = 1998 °/s, just
+/// under the nominal range, so an exact comparison would never fire.
+pub const GYRO_SATURATION_FRACTION: f64 = 0.995;
+
+/// How to read and group messages.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReaderOptions {
+    /// Messages whose stamps differ by at most this much belong to one sample, s.
+    pub stamp_tolerance_s: f64,
+    /// Groups kept open while waiting for late topics; a larger window
+    /// tolerates more interleaving between topics in the file.
+    pub max_open_groups: usize,
+    /// Gyro range per axis, rad/s: a rate component at or above
+    /// [`GYRO_SATURATION_FRACTION`] of it marks the gyro truth saturated.
+    pub gyro_range_rad_s: Option<f64>,
+}
+
+impl Default for ReaderOptions {
+    fn default() -> Self {
+        ReaderOptions { stamp_tolerance_s: 5e-4, max_open_groups: 8, gyro_range_rad_s: None }
+    }
+}
+
+impl ReaderOptions {
+    /// Defaults, with the tolerance and gyro range the geometry file gives.
+    pub fn for_geometry(geometry: &GeometryFile) -> Self {
+        let d = ReaderOptions::default();
+        ReaderOptions {
+            stamp_tolerance_s: geometry.stamp_tolerance_s().unwrap_or(d.stamp_tolerance_s),
+            gyro_range_rad_s: geometry.gyro_range_rad_s(),
+            ..d
+        }
+    }
+}
+
+/// One sampling instant of the whole array.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArraySample {
+    /// `header.stamp` of the group's first message, s.
+    pub time_s: f64,
+    /// The same stamp in integer nanoseconds (exact).
+    pub stamp_ns: i64,
+    /// One reading per sensing element, geometry order, m/s².
+    pub readings_mps2: Vec<f64>,
+    /// Per-element saturation flags (false where the source has none).
+    pub saturated: Vec<bool>,
+    /// Reference angular rate in the array frame, rad/s: the reference gyro
+    /// topic if configured, else the mean of the IMUs' rotated gyros.
+    pub gyro_truth_b: Option<Vector3<f64>>,
+    /// Some gyro component reached [`ReaderOptions::gyro_range_rad_s`].
+    pub gyro_saturated: bool,
+}
+
+/// What the reader did, for `summary.json`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct ReplayStats {
+    /// Samples returned.
+    pub samples_read: u64,
+    /// Messages read on the geometry's topics.
+    pub messages_read: u64,
+    /// Messages on other topics (ignored).
+    pub messages_ignored: u64,
+    /// Messages read per geometry topic.
+    pub messages_per_topic: BTreeMap<String, u64>,
+    /// Dropped messages and samples by reason (`SKIP_*` constants).
+    pub skipped: BTreeMap<String, u64>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Kind {
+    Imu { first_element: usize, array_from_sensor: Matrix3<f64> },
+    Array { count: usize },
+    Gyro,
+}
+
+#[derive(Debug)]
+struct Member {
+    topic: String,
+    kind: Kind,
+    messages: u64,
+    last_stamp_ns: Option<i64>,
+}
+
+#[derive(Debug)]
+struct Group {
+    stamp_ns: i64,
+    readings: Vec<f64>,
+    saturated: Vec<bool>,
+    have: Vec<bool>,
+    imu_gyro_sum: Vector3<f64>,
+    imu_gyro_count: u32,
+    reference_gyro: Option<Vector3<f64>>,
+    gyro_saturated: bool,
+}
+
+/// Reads [`ArraySample`]s from an MCAP file, front to back.
+pub struct ArrayLogReader {
+    path: PathBuf,
+    file: File,
+    linear: LinearReader,
+    state: State,
+}
+
+struct State {
+    path: PathBuf,
+    options: ReaderOptions,
+    n_elements: usize,
+    members: Vec<Member>,
+    topic_member: HashMap<String, usize>,
+    channel_member: HashMap<u16, usize>,
+    schemas: HashMap<u16, (String, String)>,
+    groups: VecDeque<Group>,
+    ready: VecDeque<ArraySample>,
+    last_closed_ns: Option<i64>,
+    tolerance_ns: i64,
+    past_data_end: bool,
+    finished: bool,
+    stats: ReplayStats,
+}
+
+impl std::fmt::Debug for ArrayLogReader {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ArrayLogReader").field("path", &self.path).field("stats", &self.state.stats).finish()
+    }
+}
+
+/// Largest read handed to the linear reader at once.
+const READ_STEP: usize = 1 << 20;
+
+impl ArrayLogReader {
+    /// Open `path` and read the topics `geometry` names.
+    pub fn open(path: &Path, geometry: &GeometryFile, options: ReaderOptions) -> Result<Self, ReplayError> {
+        if !(options.stamp_tolerance_s >= 0.0 && options.stamp_tolerance_s < 1e3) || options.max_open_groups == 0 {
+            return Err(ReplayError::Mcap {
+                path: path.to_owned(),
+                message: format!(
+                    "invalid reader options: stamp_tolerance_s = {}, max_open_groups = {}",
+                    options.stamp_tolerance_s, options.max_open_groups
+                ),
+            });
+        }
+        let file = File::open(path).map_err(|source| ReplayError::Io { path: path.to_owned(), source })?;
+        let size = file.metadata().map_err(|source| ReplayError::Io { path: path.to_owned(), source })?.len();
+        let mut members = Vec::new();
+        if let Some(topic) = geometry.array_topic() {
+            members.push(Member {
+                topic: topic.to_owned(),
+                kind: Kind::Array { count: geometry.element_count() },
+                messages: 0,
+                last_stamp_ns: None,
+            });
+        }
+        for (k, m) in geometry.imus().iter().enumerate() {
+            members.push(Member {
+                topic: m.topic.clone(),
+                kind: Kind::Imu {
+                    first_element: geometry.geometry().triads()[k].first_element,
+                    array_from_sensor: m.imu.array_from_sensor,
+                },
+                messages: 0,
+                last_stamp_ns: None,
+            });
+        }
+        if let Some(topic) = geometry.reference_gyro_topic() {
+            members.push(Member { topic: topic.to_owned(), kind: Kind::Gyro, messages: 0, last_stamp_ns: None });
+        }
+        let topic_member = members.iter().enumerate().map(|(i, m)| (m.topic.clone(), i)).collect();
+        let stats = ReplayStats {
+            messages_per_topic: members.iter().map(|m| (m.topic.clone(), 0)).collect(),
+            ..ReplayStats::default()
+        };
+        // A record cannot be longer than the file: this bounds what a corrupt
+        // length field can make the reader buffer.
+        let limit = usize::try_from(size).unwrap_or(usize::MAX).max(1024);
+        let linear = LinearReader::new_with_options(
+            LinearReaderOptions::default().with_validate_chunk_crcs(true).with_record_length_limit(limit),
+        );
+        Ok(ArrayLogReader {
+            path: path.to_owned(),
+            file,
+            linear,
+            state: State {
+                path: path.to_owned(),
+                tolerance_ns: (options.stamp_tolerance_s * 1e9).round() as i64,
+                options,
+                n_elements: geometry.geometry().len(),
+                members,
+                topic_member,
+                channel_member: HashMap::new(),
+                schemas: HashMap::new(),
+                groups: VecDeque::new(),
+                ready: VecDeque::new(),
+                last_closed_ns: None,
+                past_data_end: false,
+                finished: false,
+                stats,
+            },
+        })
+    }
+
+    /// Counters so far (complete once [`Self::next_sample`] returned `None`).
+    pub fn stats(&self) -> &ReplayStats {
+        &self.state.stats
+    }
+
+    /// The next sample, `None` at the end of the file.
+    pub fn next_sample(&mut self) -> Result<Option<ArraySample>, ReplayError> {
+        loop {
+            if let Some(s) = self.state.ready.pop_front() {
+                self.state.stats.samples_read += 1;
+                return Ok(Some(s));
+            }
+            if self.state.finished {
+                return Ok(None);
+            }
+            let Some(event) = self.linear.next_event() else {
+                self.state.finish()?;
+                continue;
+            };
+            match event {
+                Err(e) => {
+                    self.state.finished = true;
+                    return Err(ReplayError::Mcap { path: self.path.clone(), message: error_chain(&e) });
+                }
+                Ok(LinearReadEvent::ReadRequest(need)) => {
+                    let buf = self.linear.insert(need.clamp(1, READ_STEP));
+                    let n = loop {
+                        match self.file.read(buf) {
+                            Ok(n) => break n,
+                            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                            Err(source) => {
+                                self.state.finished = true;
+                                return Err(ReplayError::Io { path: self.path.clone(), source });
+                            }
+                        }
+                    };
+                    self.linear.notify_read(n);
+                }
+                Ok(LinearReadEvent::Record { opcode, data }) => {
+                    if let Err(e) = self.state.record(opcode, data) {
+                        self.state.finished = true;
+                        return Err(e);
+                    }
+                }
+            }
+        }
+    }
+}
+
+impl Iterator for ArrayLogReader {
+    type Item = Result<ArraySample, ReplayError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        self.next_sample().transpose()
+    }
+}
+
+fn accepts(kind: Kind, schema: &str) -> bool {
+    match kind {
+        Kind::Imu { .. } | Kind::Gyro => schema == Imu::TYPE_NAME || schema == "sensor_msgs/Imu",
+        Kind::Array { .. } => schema == AccelerometerArray::TYPE_NAME || schema == "abins_msgs/AccelerometerArray",
+    }
+}
+
+fn expected_schema(kind: Kind) -> &'static str {
+    match kind {
+        Kind::Imu { .. } | Kind::Gyro => Imu::TYPE_NAME,
+        Kind::Array { .. } => AccelerometerArray::TYPE_NAME,
+    }
+}
+
+impl State {
+    fn msg_err(&self, member: usize, index: u64, message: impl Into<String>) -> ReplayError {
+        ReplayError::Message {
+            path: self.path.clone(),
+            topic: self.members[member].topic.clone(),
+            index,
+            message: message.into(),
+        }
+    }
+
+    fn skip(&mut self, reason: &str) {
+        *self.stats.skipped.entry(reason.to_owned()).or_insert(0) += 1;
+    }
+
+    fn record(&mut self, opcode: u8, data: &[u8]) -> Result<(), ReplayError> {
+        if opcode == op::DATA_END {
+            self.past_data_end = true;
+            return Ok(());
+        }
+        // The summary section repeats schemas and channels; nothing new there.
+        if self.past_data_end {
+            return Ok(());
+        }
+        let record = mcap::parse_record(opcode, data)
+            .map_err(|e| ReplayError::Mcap { path: self.path.clone(), message: error_chain(&e) })?;
+        match record {
+            Record::Schema { header, .. } => {
+                self.schemas.insert(header.id, (header.name, header.encoding));
+            }
+            Record::Channel(ch) => {
+                let Some(&m) = self.topic_member.get(&ch.topic) else { return Ok(()) };
+                let kind = self.members[m].kind;
+                let index = self.members[m].messages;
+                let (schema, encoding) =
+                    self.schemas.get(&ch.schema_id).cloned().unwrap_or_else(|| ("<no schema>".into(), String::new()));
+                if ch.message_encoding != "cdr" {
+                    return Err(self.msg_err(
+                        m,
+                        index,
+                        format!("message encoding {:?}, expected \"cdr\"", ch.message_encoding),
+                    ));
+                }
+                if encoding != "ros2msg" || !accepts(kind, &schema) {
+                    return Err(self.msg_err(
+                        m,
+                        index,
+                        format!(
+                            "schema {schema:?} (encoding {encoding:?}), expected {:?} (ros2msg)",
+                            expected_schema(kind)
+                        ),
+                    ));
+                }
+                self.channel_member.insert(ch.id, m);
+            }
+            Record::Message { header, data } => {
+                let Some(&m) = self.channel_member.get(&header.channel_id) else {
+                    self.stats.messages_ignored += 1;
+                    return Ok(());
+                };
+                self.message(m, &data)?;
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    fn message(&mut self, m: usize, data: &[u8]) -> Result<(), ReplayError> {
+        let index = self.members[m].messages;
+        self.members[m].messages += 1;
+        self.stats.messages_read += 1;
+        if let Some(c) = self.stats.messages_per_topic.get_mut(&self.members[m].topic) {
+            *c += 1;
+        }
+        let kind = self.members[m].kind;
+        // Decode into what this member contributes.
+        let (stamp_ns, values, flags, gyro): (i64, Vec<f64>, Vec<bool>, Option<Vector3<f64>>) = match kind {
+            Kind::Imu { .. } | Kind::Gyro => {
+                let imu = Imu::decode(data).map_err(|e| self.msg_err(m, index, e.to_string()))?;
+                let f = imu.linear_acceleration;
+                (imu.header.stamp.as_nanos(), vec![f.x, f.y, f.z], Vec::new(), Some(imu.angular_velocity))
+            }
+            Kind::Array { count } => {
+                let a = AccelerometerArray::decode(data).map_err(|e| self.msg_err(m, index, e.to_string()))?;
+                if a.specific_force.len() != count {
+                    return Err(self.msg_err(
+                        m,
+                        index,
+                        format!(
+                            "specific_force has {} entries, the geometry has {count} elements",
+                            a.specific_force.len()
+                        ),
+                    ));
+                }
+                if !(a.saturated.is_empty() || a.saturated.len() == count) {
+                    return Err(self.msg_err(
+                        m,
+                        index,
+                        format!("saturated has {} entries, expected 0 or {count}", a.saturated.len()),
+                    ));
+                }
+                (a.header.stamp.as_nanos(), a.specific_force, a.saturated, None)
+            }
+        };
+        if let Some(last) = self.members[m].last_stamp_ns {
+            if stamp_ns == last {
+                self.skip(SKIP_REPEATED_STAMP);
+                return Ok(());
+            }
+            if stamp_ns < last {
+                return Err(self.msg_err(
+                    m,
+                    index,
+                    format!(
+                        "header.stamp {} s goes backwards (previous {} s)",
+                        stamp_ns as f64 * 1e-9,
+                        last as f64 * 1e-9
+                    ),
+                ));
+            }
+        }
+        self.members[m].last_stamp_ns = Some(stamp_ns);
+        // Only the values this member feeds are checked: a NaN gyro on an
+        // element array's IMU-less log would otherwise drop good readings.
+        let gyro_used = matches!(kind, Kind::Gyro | Kind::Imu { .. });
+        if !values.iter().all(|v| v.is_finite())
+            || (gyro_used && !gyro.is_some_and(|g| g.iter().all(|v| v.is_finite())))
+        {
+            self.skip(SKIP_NON_FINITE);
+            return Ok(());
+        }
+        let tol = self.tolerance_ns;
+        let g = match self.groups.iter().position(|g| (g.stamp_ns - stamp_ns).abs() <= tol) {
+            Some(g) => g,
+            None => {
+                if self.last_closed_ns.is_some_and(|c| stamp_ns <= c + tol) {
+                    self.skip(SKIP_LATE_MESSAGE);
+                    return Ok(());
+                }
+                let at = self.groups.iter().position(|g| g.stamp_ns > stamp_ns).unwrap_or(self.groups.len());
+                self.groups.insert(
+                    at,
+                    Group {
+                        stamp_ns,
+                        readings: vec![0.0; self.n_elements],
+                        saturated: vec![false; self.n_elements],
+                        have: vec![false; self.members.len()],
+                        imu_gyro_sum: Vector3::zeros(),
+                        imu_gyro_count: 0,
+                        reference_gyro: None,
+                        gyro_saturated: false,
+                    },
+                );
+                at
+            }
+        };
+        let range = self.options.gyro_range_rad_s;
+        let group = &mut self.groups[g];
+        if group.have[m] {
+            self.skip(SKIP_DOUBLE_IN_GROUP);
+            return Ok(());
+        }
+        group.have[m] = true;
+        let saturated =
+            |w: &Vector3<f64>| range.is_some_and(|r| w.iter().any(|x| x.abs() >= GYRO_SATURATION_FRACTION * r));
+        match kind {
+            Kind::Array { .. } => {
+                group.readings[..values.len()].copy_from_slice(&values);
+                if !flags.is_empty() {
+                    group.saturated[..flags.len()].copy_from_slice(&flags);
+                }
+            }
+            Kind::Imu { first_element, array_from_sensor } => {
+                // Element j of a triad senses along sensor axis j, so its
+                // reading is the sensor-frame component (no rotation).
+                group.readings[first_element..first_element + 3].copy_from_slice(&values);
+                let w = gyro.unwrap_or_default();
+                group.gyro_saturated |= saturated(&w);
+                group.imu_gyro_sum += array_from_sensor * w;
+                group.imu_gyro_count += 1;
+            }
+            Kind::Gyro => {
+                let w = gyro.unwrap_or_default();
+                group.gyro_saturated |= saturated(&w);
+                group.reference_gyro = Some(w);
+            }
+        }
+        self.emit(false);
+        Ok(())
+    }
+
+    fn accel_complete(&self, g: &Group) -> bool {
+        self.members.iter().zip(&g.have).all(|(m, h)| *h || m.kind == Kind::Gyro)
+    }
+
+    /// Emit complete groups from the front; with `flush`, or when the window
+    /// overflows, close the oldest group whatever its state.
+    fn emit(&mut self, flush: bool) {
+        while let Some(front) = self.groups.front() {
+            let complete = front.have.iter().all(|h| *h);
+            let overflow = self.groups.len() > self.options.max_open_groups;
+            if !(complete || overflow || flush) {
+                break;
+            }
+            let g = self.groups.pop_front().expect("front exists");
+            self.last_closed_ns = Some(g.stamp_ns);
+            if !self.accel_complete(&g) {
+                self.skip(SKIP_INCOMPLETE_GROUP);
+                continue;
+            }
+            let has_reference = self.members.iter().any(|m| m.kind == Kind::Gyro);
+            let gyro_truth_b = if has_reference {
+                g.reference_gyro
+            } else if g.imu_gyro_count > 0 {
+                Some(g.imu_gyro_sum / f64::from(g.imu_gyro_count))
+            } else {
+                None
+            };
+            self.ready.push_back(ArraySample {
+                time_s: g.stamp_ns as f64 * 1e-9,
+                stamp_ns: g.stamp_ns,
+                readings_mps2: g.readings,
+                saturated: g.saturated,
+                gyro_truth_b,
+                gyro_saturated: g.gyro_saturated,
+            });
+        }
+    }
+
+    fn finish(&mut self) -> Result<(), ReplayError> {
+        self.finished = true;
+        self.emit(true);
+        if let Some(m) = self.members.iter().position(|m| m.messages == 0) {
+            self.ready.clear();
+            return Err(self.msg_err(m, 0, "the geometry names this topic but the file has no messages on it"));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::McapOut;
+    use crate::ros2::{Header, Time, Vector3Stamped};
+    use abins_sensor_model::ArrayGeometry;
+
+    fn dir(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("abins-replay-mcap-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    fn mimu() -> GeometryFile {
+        let topics: Vec<String> = (1..=8).map(|k| format!("/imu_array/imu{k}")).collect();
+        let refs: Vec<&str> = topics.iter().map(String::as_str).collect();
+        GeometryFile::from_geometry(&ArrayGeometry::mimu4444().unwrap(), None, &refs, None).unwrap()
+    }
+
+    const OMEGA: [f64; 3] = [0.3, -0.2, 1.5];
+
+    /// One IMU message of frame `k`: accelerations encode (k, imu, 0.5) so
+    /// the order of readings is checked; the gyro is ω in the sensor frame.
+    fn imu_msg(g: &GeometryFile, k: u64, imu: usize, stamp_ns: i64) -> Imu {
+        let r = g.imus()[imu].imu.array_from_sensor;
+        Imu {
+            header: Header { stamp: Time::from_nanos(stamp_ns).unwrap(), frame_id: format!("imu{}", imu + 1) },
+            linear_acceleration: Vector3::new(k as f64, imu as f64, 0.5),
+            angular_velocity: r.transpose() * Vector3::from(OMEGA),
+            ..Imu::default()
+        }
+    }
+
+    /// Write `frames` frames of the 8 IMUs at 100 Hz; `tweak(frame, imu,
+    /// &mut msg) -> write?` edits or drops messages. The last IMU of each
+    /// frame is written after the first IMU of the next frame, so grouping
+    /// must look beyond one open group.
+    fn write_imus(path: &Path, frames: u64, mut tweak: impl FnMut(u64, usize, &mut Imu) -> bool) {
+        let g = mimu();
+        let mut out = McapOut::create(path).unwrap();
+        let ch: Vec<_> = g.imus().iter().map(|m| out.channel::<Imu>(&m.topic).unwrap()).collect();
+        out.geometry(&g).unwrap();
+        let mut held: Option<(u64, Imu)> = None;
+        for k in 0..frames {
+            let t_ns = 1_000_000_000 + k as i64 * 10_000_000;
+            for imu in 0..8 {
+                // ±0.2 ms jitter between IMUs, inside the 0.5 ms tolerance.
+                let jitter = (imu as i64 - 4) * 50_000;
+                let mut m = imu_msg(&g, k, imu, t_ns + jitter);
+                if !tweak(k, imu, &mut m) {
+                    continue;
+                }
+                let log = (m.header.stamp.as_nanos()) as u64;
+                if imu == 7 {
+                    held = Some((log, m));
+                    continue;
+                }
+                out.write_ns(&ch[imu], log, &m).unwrap();
+                if imu == 0
+                    && let Some((log, m)) = held.take()
+                {
+                    out.write_ns(&ch[7], log, &m).unwrap();
+                }
+            }
+        }
+        if let Some((log, m)) = held.take() {
+            out.write_ns(&ch[7], log, &m).unwrap();
+        }
+        out.finish().unwrap();
+    }
+
+    fn read_all(path: &Path, g: &GeometryFile) -> (Result<Vec<ArraySample>, ReplayError>, ReplayStats) {
+        let mut r = ArrayLogReader::open(path, g, ReaderOptions::for_geometry(g)).unwrap();
+        let res: Result<Vec<_>, _> = r.by_ref().collect();
+        (res, r.stats().clone())
+    }
+
+    #[test]
+    fn regress_imu_topics_group_by_stamp() {
+        let d = dir("group");
+        let p = d.join("imus.mcap");
+        write_imus(&p, 40, |_, _, _| true);
+        let g = mimu();
+        let (samples, stats) = read_all(&p, &g);
+        let samples = samples.unwrap();
+        assert_eq!(samples.len(), 40);
+        assert_eq!(stats.samples_read, 40);
+        assert_eq!(stats.messages_read, 320);
+        assert!(stats.skipped.is_empty(), "{:?}", stats.skipped);
+        for (k, s) in samples.iter().enumerate() {
+            // The group's stamp is its first message's (imu1, jitter −0.2 ms).
+            assert_eq!(s.stamp_ns, 1_000_000_000 + k as i64 * 10_000_000 - 200_000);
+            for imu in 0..8 {
+                assert_eq!(&s.readings_mps2[3 * imu..3 * imu + 3], &[k as f64, imu as f64, 0.5]);
+            }
+            let w = s.gyro_truth_b.unwrap();
+            assert!((w - Vector3::from(OMEGA)).norm() < 1e-15, "{w}");
+            assert!(!s.gyro_saturated);
+        }
+        // A tolerance below the ±0.2 ms jitter splits every frame: nothing
+        // complete is left, and that is counted, not an error.
+        let opts = ReaderOptions { stamp_tolerance_s: 1e-4, ..ReaderOptions::for_geometry(&g) };
+        let mut r = ArrayLogReader::open(&p, &g, opts).unwrap();
+        assert!(r.next_sample().unwrap().is_none());
+        assert!(r.stats().skipped[SKIP_INCOMPLETE_GROUP] >= 40, "{:?}", r.stats().skipped);
+        let info = crate::mcap_info(&p).unwrap();
+        assert!(info.from_summary_section);
+        assert_eq!(info.profile, "ros2");
+        assert_eq!(info.topics.len(), 8);
+        assert!(info.topics.iter().all(|t| t.message_count == 40 && t.schema_name == "sensor_msgs/msg/Imu"));
+        assert_eq!(info.geometry_record.as_deref(), Some("abins_geometry"));
+        assert_eq!(info.geometry.unwrap().geometry(), &ArrayGeometry::mimu4444().unwrap());
+        let rate = info.topics[0].mean_rate_hz.unwrap();
+        assert!((rate - 100.0).abs() < 0.1, "{rate}");
+    }
+
+    #[test]
+    fn regress_skips_are_counted() {
+        let d = dir("skips");
+        let p = d.join("skips.mcap");
+        write_imus(&p, 30, |k, imu, m| {
+            if k == 10 && imu == 2 {
+                return false; // missing IMU: group 10 incomplete
+            }
+            if k == 5 && imu == 1 {
+                m.linear_acceleration.y = f64::NAN; // group 5 incomplete too
+            }
+            true
+        });
+        let g = mimu();
+        let (samples, stats) = read_all(&p, &g);
+        assert_eq!(samples.unwrap().len(), 28);
+        assert_eq!(stats.skipped.get(SKIP_INCOMPLETE_GROUP), Some(&2));
+        assert_eq!(stats.skipped.get(SKIP_NON_FINITE), Some(&1));
+    }
+
+    #[test]
+    fn regress_repeated_stamp_is_skipped_and_backwards_is_an_error() {
+        let d = dir("time");
+        let g = mimu();
+        let p = d.join("repeat.mcap");
+        {
+            let mut out = McapOut::create(&p).unwrap();
+            let ch: Vec<_> = g.imus().iter().map(|m| out.channel::<Imu>(&m.topic).unwrap()).collect();
+            for k in 0..5u64 {
+                for (imu, c) in ch.iter().enumerate() {
+                    let t = k as i64 * 10_000_000;
+                    out.write_ns(c, t as u64, &imu_msg(&g, k, imu, t)).unwrap();
+                    if k == 2 && imu == 3 {
+                        out.write_ns(c, t as u64, &imu_msg(&g, k, imu, t)).unwrap();
+                    }
+                }
+            }
+            out.finish().unwrap();
+        }
+        let (samples, stats) = read_all(&p, &g);
+        assert_eq!(samples.unwrap().len(), 5);
+        assert_eq!(stats.skipped.get(SKIP_REPEATED_STAMP), Some(&1));
+        assert_eq!(stats.messages_per_topic["/imu_array/imu4"], 6);
+
+        let p = d.join("back.mcap");
+        write_imus(&p, 30, |k, imu, m| {
+            if k == 20 && imu == 3 {
+                m.header.stamp = Time::from_nanos(m.header.stamp.as_nanos() - 25_000_000).unwrap();
+            }
+            true
+        });
+        let msg = read_all(&p, &g).0.unwrap_err().to_string();
+        assert!(
+            msg.contains("back.mcap") && msg.contains("topic /imu_array/imu4, message 20") && msg.contains("backwards"),
+            "{msg}"
+        );
+    }
+
+    fn six_radial_file(with_gyro: bool) -> GeometryFile {
+        GeometryFile::from_geometry(
+            &ArrayGeometry::six_radial(0.1).unwrap(),
+            Some("/accel_array"),
+            &[],
+            with_gyro.then_some("/gyro"),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn regress_array_message_and_reference_gyro() {
+        let d = dir("array");
+        let p = d.join("array.mcap");
+        let g = six_radial_file(true);
+        {
+            let mut out = McapOut::create(&p).unwrap();
+            let a = out.channel::<AccelerometerArray>("/accel_array").unwrap();
+            let gy = out.channel::<Imu>("/gyro").unwrap();
+            let other = out.channel::<Vector3Stamped>("/other").unwrap();
+            for k in 0..10 {
+                let t = 0.01 * k as f64;
+                let msg = AccelerometerArray {
+                    header: Header::at(t, "array"),
+                    specific_force: (0..6).map(|i| (10 * k + i) as f64).collect(),
+                    saturated: if k == 3 { vec![false, true, false, false, false, false] } else { vec![] },
+                };
+                out.write(&a, t, &msg).unwrap();
+                let w = Imu {
+                    header: Header::at(t, "array"),
+                    angular_velocity: Vector3::new(k as f64, 0.0, 0.0),
+                    ..Imu::default()
+                };
+                out.write(&gy, t, &w).unwrap();
+                out.write(&other, t, &Vector3Stamped::default()).unwrap();
+            }
+            out.finish().unwrap();
+        }
+        let opts = ReaderOptions { gyro_range_rad_s: Some(8.5), ..ReaderOptions::default() };
+        let mut r = ArrayLogReader::open(&p, &g, opts).unwrap();
+        let samples: Vec<_> = r.by_ref().collect::<Result<_, _>>().unwrap();
+        assert_eq!(samples.len(), 10);
+        assert_eq!(samples[4].readings_mps2, vec![40.0, 41.0, 42.0, 43.0, 44.0, 45.0]);
+        assert_eq!(samples[3].saturated, vec![false, true, false, false, false, false]);
+        assert_eq!(samples[4].saturated, vec![false; 6]);
+        assert_eq!(samples[7].gyro_truth_b, Some(Vector3::new(7.0, 0.0, 0.0)));
+        assert!(samples[9].gyro_saturated && !samples[8].gyro_saturated);
+        assert_eq!(r.stats().messages_ignored, 10);
+
+        // Without the reference gyro in the geometry, no gyro truth.
+        let (s, _) = read_all(&p, &six_radial_file(false));
+        assert!(s.unwrap().iter().all(|s| s.gyro_truth_b.is_none()));
+    }
+
+    #[test]
+    fn regress_bad_messages_name_topic_and_index() {
+        let d = dir("bad");
+        let g = six_radial_file(false);
+        let p = d.join("short.mcap");
+        {
+            let mut out = McapOut::create(&p).unwrap();
+            let a = out.channel::<AccelerometerArray>("/accel_array").unwrap();
+            for k in 0..5 {
+                let n = if k == 3 { 5 } else { 6 };
+                let msg = AccelerometerArray {
+                    header: Header::at(k as f64, ""),
+                    specific_force: vec![1.0; n],
+                    saturated: vec![],
+                };
+                out.write(&a, k as f64, &msg).unwrap();
+            }
+            out.finish().unwrap();
+        }
+        let msg = read_all(&p, &g).0.unwrap_err().to_string();
+        assert!(msg.contains("topic /accel_array, message 3") && msg.contains("5 entries"), "{msg}");
+
+        let p = d.join("schema.mcap");
+        {
+            let mut out = McapOut::create(&p).unwrap();
+            let a = out.channel::<Vector3Stamped>("/accel_array").unwrap();
+            out.write(&a, 0.0, &Vector3Stamped::default()).unwrap();
+            out.finish().unwrap();
+        }
+        let msg = read_all(&p, &g).0.unwrap_err().to_string();
+        assert!(msg.contains("topic /accel_array") && msg.contains("geometry_msgs/msg/Vector3Stamped"), "{msg}");
+
+        // A topic the geometry names but the file lacks.
+        let p = d.join("missing.mcap");
+        McapOut::create(&p).unwrap().finish().unwrap();
+        let msg = read_all(&p, &g).0.unwrap_err().to_string();
+        assert!(msg.contains("/accel_array") && msg.contains("no messages"), "{msg}");
+    }
+
+    #[test]
+    fn regress_truncated_and_corrupt_files_are_errors() {
+        let d = dir("corrupt");
+        let p = d.join("good.mcap");
+        write_imus(&p, 400, |_, _, _| true);
+        let g = mimu();
+        let bytes = std::fs::read(&p).unwrap();
+        let cut = d.join("cut.mcap");
+        for n in (0..bytes.len()).step_by(bytes.len() / 37 + 1).chain([bytes.len() - 1, bytes.len() - 9]) {
+            std::fs::write(&cut, &bytes[..n]).unwrap();
+            let r = ArrayLogReader::open(&cut, &g, ReaderOptions::default()).unwrap();
+            let res: Result<Vec<_>, _> = r.collect();
+            assert!(res.is_err(), "truncated at {n} of {} read without error", bytes.len());
+            assert!(crate::mcap_info(&cut).is_err(), "info of file truncated at {n}");
+        }
+        // Flip bytes inside the compressed records of the first chunk.
+        let (start, len) = first_chunk(&bytes);
+        let flip = d.join("flip.mcap");
+        for i in 1..20 {
+            let mut b = bytes.clone();
+            let at = start + len - i * len / 40;
+            b[at] ^= 0x5a;
+            std::fs::write(&flip, &b).unwrap();
+            let res: Result<Vec<_>, _> = ArrayLogReader::open(&flip, &g, ReaderOptions::default()).unwrap().collect();
+            let e = res.expect_err("flipped chunk byte read without error");
+            assert!(matches!(e, ReplayError::Mcap { .. }), "{e}");
+        }
+    }
+
+    /// (start, length) of the first chunk record's body.
+    fn first_chunk(b: &[u8]) -> (usize, usize) {
+        let mut at = 8;
+        loop {
+            let len = u64::from_le_bytes(b[at + 1..at + 9].try_into().unwrap()) as usize;
+            if b[at] == op::CHUNK {
+                return (at + 9, len);
+            }
+            at += 9 + len;
+        }
+    }
+
+    #[test]
+    fn regress_unfinished_mcap_leaves_no_file() {
+        let d = dir("drop");
+        let p = d.join("out.mcap");
+        {
+            let mut out = McapOut::create(&p).unwrap();
+            let c = out.channel::<Vector3Stamped>("/v").unwrap();
+            out.write(&c, 0.0, &Vector3Stamped::default()).unwrap();
+            assert!(out.write(&c, -1.0, &Vector3Stamped::default()).is_err());
+            assert!(out.channel::<Imu>("/v").is_err());
+        }
+        assert!(!p.exists());
+        assert!(std::fs::read_dir(&d).unwrap().next().is_none(), "partial file left behind");
+        let mut out = McapOut::create(&p).unwrap();
+        let c = out.channel::<Vector3Stamped>("/v").unwrap();
+        out.write(&c, 0.5, &Vector3Stamped::default()).unwrap();
+        out.finish().unwrap();
+        assert!(p.exists());
+        assert_eq!(std::fs::read_dir(&d).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn regress_info_scans_a_file_without_summary() {
+        let d = dir("nosummary");
+        let p = d.join("plain.mcap");
+        {
+            let mut w = mcap::WriteOptions::new()
+                .profile("ros2")
+                .emit_summary_records(false)
+                .emit_summary_offsets(false)
+                .repeat_channels(false)
+                .repeat_schemas(false)
+                .create(std::io::BufWriter::new(File::create(&p).unwrap()))
+                .unwrap();
+            let s = w.add_schema(Imu::TYPE_NAME, "ros2msg", Imu::SCHEMA.as_bytes()).unwrap();
+            let c = w.add_channel(s, "/imu", "cdr", &BTreeMap::new()).unwrap();
+            for k in 0..11u64 {
+                let header = mcap::records::MessageHeader {
+                    channel_id: c,
+                    sequence: k as u32,
+                    log_time: k * 100_000_000,
+                    publish_time: 0,
+                };
+                w.write_to_known_channel(&header, &Imu::default().encode()).unwrap();
+            }
+            let g = six_radial_file(false);
+            let (name, map) = g.to_metadata();
+            w.write_metadata(&mcap::records::Metadata { name, metadata: map }).unwrap();
+            w.finish().unwrap();
+        }
+        let info = crate::mcap_info(&p).unwrap();
+        assert!(!info.from_summary_section);
+        assert_eq!(info.message_count, 11);
+        assert_eq!(info.topics.len(), 1);
+        assert_eq!(info.topics[0].schema_name, "sensor_msgs/msg/Imu");
+        assert!((info.topics[0].mean_rate_hz.unwrap() - 10.0).abs() < 1e-9);
+        assert_eq!(info.end_time_s, Some(1.0));
+        assert_eq!(info.metadata_names, vec!["abins_geometry".to_owned()]);
+        assert!(info.metadata["abins_geometry"]["toml"].contains("abins-geometry"));
+        assert_eq!(info.geometry.unwrap().geometry(), &ArrayGeometry::six_radial(0.1).unwrap());
+    }
+}

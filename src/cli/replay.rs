@@ -1,0 +1,358 @@
+//! `abins replay`: an array log (MCAP or CSV) through the accelerometric
+//! chain and, where the log has gyros, the gyro-based chain; an output MCAP
+//! and a report directory.
+
+use super::init::InitArgs;
+use super::simulate::SCENARIO_METADATA;
+use super::strapdown::ChainArgs;
+use crate::pipeline::{ChainErrors, Chains, SolverChoice, build_solver};
+use crate::report::{Comparison, ReportWriter, Row};
+use abins_navigation::NavState;
+use abins_replay::ros2::{Header, NavSatFix, QuaternionStamped, TwistStamped, Vector3Stamped};
+use abins_replay::{
+    ArrayLogReader, ChannelId, CsvArrayReader, GeometryFile, McapOut, ReaderOptions, ReplayStats, mcap_info,
+};
+use abins_trajectory::Trajectory;
+use anyhow::{Context, bail};
+use nalgebra::Vector3;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The log: an MCAP (ROS 2 conventions) or a CSV (`time`, one column per
+    /// accelerometer in geometry order, optional `gyro_x,gyro_y,gyro_z`).
+    pub input: PathBuf,
+    /// Array geometry (TOML); optional for an MCAP that embeds one.
+    #[arg(long, value_name = "FILE")]
+    pub geometry: Option<PathBuf>,
+    /// Angular-rate solver (default: closed form for the six radial
+    /// accelerometers, least squares otherwise).
+    #[arg(long, value_enum)]
+    pub solver: Option<SolverChoice>,
+    /// Reading noise σ the solver assumes, m/s².
+    #[arg(long, default_value_t = 0.01, value_name = "MPS2")]
+    pub sigma: f64,
+    #[command(flatten)]
+    pub init: InitArgs,
+    #[command(flatten)]
+    pub chain: ChainArgs,
+    /// Output MCAP (estimated rate, specific force, attitude, position, the
+    /// gyro-based solution and the differences).
+    #[arg(short = 'o', long = "out", value_name = "OUT.mcap")]
+    pub out: Option<PathBuf>,
+    /// Report directory (summary.json, timeseries.csv, PNG plots).
+    #[arg(long, value_name = "DIR")]
+    pub report: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// `summary.json`.
+#[derive(Debug, Serialize)]
+pub struct Summary {
+    input: PathBuf,
+    solver: SolverChoice,
+    elements: usize,
+    samples_read: u64,
+    samples_used: u64,
+    first_time_s: Option<f64>,
+    last_time_s: Option<f64>,
+    /// What the reader counted (MCAP: per topic, skips by reason).
+    reader: Option<ReplayStats>,
+    /// Samples whose gyro truth was saturated (kept out of the rate statistics).
+    gyro_saturated_samples: u64,
+    truth: Option<String>,
+    comparison: Comparison,
+}
+
+/// One array sample from either input format.
+struct Sample {
+    time_s: f64,
+    readings: Vec<f64>,
+    gyro_b: Option<Vector3<f64>>,
+    gyro_saturated: bool,
+}
+
+// One per run: the size difference does not matter.
+#[allow(clippy::large_enum_variant)]
+enum Input {
+    Mcap(ArrayLogReader),
+    Csv(CsvArrayReader),
+}
+
+impl Input {
+    fn next(&mut self) -> anyhow::Result<Option<Sample>> {
+        Ok(match self {
+            Input::Mcap(r) => r.next_sample()?.map(|s| Sample {
+                time_s: s.time_s,
+                readings: s.readings_mps2,
+                gyro_b: s.gyro_truth_b,
+                gyro_saturated: s.gyro_saturated,
+            }),
+            Input::Csv(r) => r.next_row()?.map(|s| Sample {
+                time_s: s.time_s,
+                readings: s.readings_mps2,
+                gyro_b: s.gyro_b,
+                gyro_saturated: false,
+            }),
+        })
+    }
+    fn stats(&self) -> Option<ReplayStats> {
+        match self {
+            Input::Mcap(r) => Some(r.stats().clone()),
+            Input::Csv(_) => None,
+        }
+    }
+}
+
+struct Outputs {
+    mcap: McapOut,
+    rate: ChannelId<Vector3Stamped>,
+    force: ChannelId<Vector3Stamped>,
+    attitude: ChannelId<QuaternionStamped>,
+    fix: ChannelId<NavSatFix>,
+    velocity: ChannelId<TwistStamped>,
+    gyro_attitude: ChannelId<QuaternionStamped>,
+    gyro_fix: ChannelId<NavSatFix>,
+    gyro_velocity: ChannelId<TwistStamped>,
+    err_rate: ChannelId<Vector3Stamped>,
+    err_attitude: ChannelId<Vector3Stamped>,
+    err_position: ChannelId<Vector3Stamped>,
+}
+
+impl Outputs {
+    fn create(path: &Path, geometry: &GeometryFile) -> anyhow::Result<Self> {
+        let mut mcap = McapOut::create(path)?;
+        mcap.geometry(geometry)?;
+        Ok(Outputs {
+            rate: mcap.channel("/abins/accel/angular_velocity")?,
+            force: mcap.channel("/abins/accel/specific_force")?,
+            attitude: mcap.channel("/abins/accel/attitude")?,
+            fix: mcap.channel("/abins/accel/navsat")?,
+            velocity: mcap.channel("/abins/accel/velocity")?,
+            gyro_attitude: mcap.channel("/abins/gyro/attitude")?,
+            gyro_fix: mcap.channel("/abins/gyro/navsat")?,
+            gyro_velocity: mcap.channel("/abins/gyro/velocity")?,
+            err_rate: mcap.channel("/abins/error/angular_velocity")?,
+            err_attitude: mcap.channel("/abins/error/attitude")?,
+            err_position: mcap.channel("/abins/error/position")?,
+            mcap,
+        })
+    }
+
+    fn nav(&mut self, gyro: bool, t: f64, s: &NavState) -> anyhow::Result<()> {
+        let (a, f, v) = if gyro {
+            (&self.gyro_attitude, &self.gyro_fix, &self.gyro_velocity)
+        } else {
+            (&self.attitude, &self.fix, &self.velocity)
+        };
+        let fix = NavSatFix {
+            header: Header::at(t, "wgs84"),
+            latitude: s.lat_rad.to_degrees(),
+            longitude: s.lon_rad.to_degrees(),
+            altitude: s.alt_m,
+            ..Default::default()
+        };
+        self.mcap.write(a, t, &QuaternionStamped { header: Header::at(t, "ned"), quaternion: *s.q_nb.quaternion() })?;
+        self.mcap.write(f, t, &fix)?;
+        self.mcap.write(
+            v,
+            t,
+            &TwistStamped { header: Header::at(t, "ned"), linear: s.v_n, angular: Vector3::zeros() },
+        )?;
+        Ok(())
+    }
+}
+
+fn vec3(t: f64, frame: &str, v: Vector3<f64>) -> Vector3Stamped {
+    Vector3Stamped { header: Header::at(t, frame), vector: v }
+}
+
+/// The scenario a simulated log embeds, for comparing against truth.
+fn embedded_truth(path: &Path) -> anyhow::Result<Option<Trajectory>> {
+    let summary = mcap_info(path)?;
+    let Some(meta) = summary.metadata.get(SCENARIO_METADATA) else {
+        return Ok(None);
+    };
+    let Some(toml) = meta.get("toml") else {
+        bail!("{}: metadata `{SCENARIO_METADATA}` has no `toml` entry", path.display());
+    };
+    let scenario = abins_trajectory::Scenario::from_toml_str(toml)
+        .with_context(|| format!("{}: embedded scenario", path.display()))?;
+    Ok(Some(Trajectory::try_new(&scenario)?))
+}
+
+/// Run the replay; returns the summary (also written to the report).
+pub fn replay(a: &Args) -> anyhow::Result<Summary> {
+    let is_mcap = a.input.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
+    let geometry = match (&a.geometry, is_mcap) {
+        (Some(g), _) => GeometryFile::load(g)?,
+        (None, true) => abins_replay::geometry_from_mcap(&a.input)?
+            .with_context(|| format!("{}: no embedded geometry; give --geometry FILE", a.input.display()))?,
+        (None, false) => bail!("{}: a CSV log needs --geometry FILE", a.input.display()),
+    };
+    let truth = if is_mcap { embedded_truth(&a.input)? } else { None };
+    let mut input = if is_mcap {
+        Input::Mcap(ArrayLogReader::open(&a.input, &geometry, ReaderOptions::for_geometry(&geometry))?)
+    } else {
+        Input::Csv(CsvArrayReader::open(&a.input, geometry.geometry().len())?)
+    };
+    let solver_choice = a.solver.unwrap_or_else(|| {
+        if abins_angular_rate::ClosedFormSixRadial::builder(geometry.geometry()).build().is_ok() {
+            SolverChoice::ClosedForm
+        } else {
+            SolverChoice::Lsq
+        }
+    });
+
+    let Some(first) = input.next()? else {
+        bail!("{}: no array samples", a.input.display());
+    };
+    let init = a.init.resolve_or(truth.as_ref().map(|t| t.state_at(first.time_s).nav_state()), first.time_s)?;
+    // The sign of ω (SPEC §8) is anchored once, by the gyro at the first
+    // sample where there is one, else by the truth; never again after.
+    let prior = first.gyro_b.or_else(|| truth.as_ref().map(|t| t.state_at(first.time_s).omega_ib_b));
+    let solver = build_solver(solver_choice, geometry.geometry(), a.sigma, prior)?;
+    let mut chains = Chains::try_new(solver, init, a.chain.earth_model(), first.gyro_b.is_some(), 1e-3)?;
+
+    let mut out = match &a.out {
+        Some(p) => Some(Outputs::create(p, &geometry)?),
+        None => None,
+    };
+    let mut report = match &a.report {
+        Some(d) => Some(ReportWriter::create(d)?),
+        None => None,
+    };
+    let progress = if a.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        let p = indicatif::ProgressBar::with_draw_target(None, indicatif::ProgressDrawTarget::stderr());
+        p.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} {pos} samples, {per_sec} [{elapsed}]")
+                .context("progress style")?,
+        );
+        p
+    };
+
+    let (mut accel_vs_gyro, mut accel_vs_truth, mut gyro_vs_truth) =
+        (ChainErrors::default(), ChainErrors::default(), ChainErrors::default());
+    let (mut samples_read, mut gyro_saturated_samples) = (0u64, 0u64);
+    let (first_time_s, mut last_time_s) = (first.time_s, first.time_s);
+    let mut sample = Some(first);
+    while let Some(s) = sample {
+        samples_read += 1;
+        let step = chains.step(s.time_s, &s.readings, s.gyro_b)?;
+        let t = s.time_s;
+        last_time_s = t;
+        let w = step.solution.omega_ib_b;
+        let tr = truth.as_ref().map(|tr| tr.state_at(t));
+        let truth_nav = tr.map(|x| x.nav_state());
+        if s.gyro_saturated {
+            gyro_saturated_samples += 1;
+        }
+        let gyro_rate = s.gyro_b.filter(|_| !s.gyro_saturated);
+        if let Some(g) = &step.gyro {
+            accel_vs_gyro.add(gyro_rate.map(|wg| (w - wg).norm()), &step.accel.difference(g));
+        }
+        if let Some(x) = &tr {
+            accel_vs_truth.add(Some((w - x.omega_ib_b).norm()), &step.accel.difference(&x.nav_state()));
+            if let (Some(g), Some(wg)) = (&step.gyro, s.gyro_b) {
+                gyro_vs_truth.add(Some((wg - x.omega_ib_b).norm()), &g.difference(&x.nav_state()));
+            }
+        }
+        if let Some(o) = &mut out {
+            o.mcap.write(&o.rate, t, &vec3(t, "array", w))?;
+            o.mcap.write(&o.force, t, &vec3(t, "array", step.solution.f_o_b))?;
+            o.nav(false, t, &step.accel)?;
+            if let Some(g) = &step.gyro {
+                o.nav(true, t, g)?;
+                let d = step.accel.difference(g);
+                if let Some(wg) = s.gyro_b {
+                    o.mcap.write(&o.err_rate, t, &vec3(t, "array", w - wg))?;
+                }
+                o.mcap.write(&o.err_attitude, t, &vec3(t, "ned", d.attitude_n_rad))?;
+                o.mcap.write(&o.err_position, t, &vec3(t, "ned", Vector3::new(d.north_m, d.east_m, d.down_m)))?;
+            }
+        }
+        if let Some(r) = &mut report {
+            r.add(&Row {
+                time_s: t,
+                omega_accel: w,
+                omega_gyro: gyro_rate,
+                omega_truth: tr.map(|x| x.omega_ib_b),
+                accel: step.accel,
+                gyro: step.gyro,
+                truth: truth_nav,
+            })?;
+        }
+        progress.inc(1);
+        sample = input.next()?;
+    }
+    progress.finish_and_clear();
+    let has_gyro = accel_vs_gyro.attitude_deg.count > 0;
+    let summary = Summary {
+        input: a.input.clone(),
+        solver: solver_choice,
+        elements: geometry.geometry().len(),
+        samples_read,
+        samples_used: samples_read,
+        first_time_s: Some(first_time_s),
+        last_time_s: Some(last_time_s),
+        reader: input.stats(),
+        gyro_saturated_samples,
+        truth: truth.as_ref().map(|t| t.scenario().name().to_owned()),
+        comparison: Comparison {
+            accel_vs_gyro: has_gyro.then_some(accel_vs_gyro),
+            accel_vs_truth: truth.is_some().then_some(accel_vs_truth),
+            gyro_vs_truth: (truth.is_some() && has_gyro).then_some(gyro_vs_truth),
+        },
+    };
+    if let Some(o) = out {
+        o.mcap.finish()?;
+    }
+    if let Some(r) = report {
+        r.finish(&summary)?;
+    }
+    Ok(summary)
+}
+
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let s = replay(&a).with_context(|| format!("replaying {}", a.input.display()))?;
+    print_summary(&s);
+    if let Some(o) = &a.out {
+        eprintln!("wrote {}", o.display());
+    }
+    if let Some(r) = &a.report {
+        eprintln!("report in {}", r.display());
+    }
+    Ok(())
+}
+
+/// The comparison table on standard output.
+pub fn print_summary(s: &Summary) {
+    println!(
+        "{} samples from {} ({} accelerometers, solver {:?})",
+        s.samples_read,
+        s.input.display(),
+        s.elements,
+        s.solver
+    );
+    println!(
+        "{:<30} {:>16} {:>16} {:>14} {:>14} {:>14}",
+        "comparison", "rate RMSE deg/s", "rate max deg/s", "att. max deg", "horiz. max m", "vert. max m"
+    );
+    for (label, e) in [
+        ("accelerometric vs gyro-based", &s.comparison.accel_vs_gyro),
+        ("accelerometric vs truth", &s.comparison.accel_vs_truth),
+        ("gyro-based vs truth", &s.comparison.gyro_vs_truth),
+    ] {
+        if let Some(e) = e {
+            println!(
+                "{:<30} {:>16.4} {:>16.4} {:>14.4} {:>14.3} {:>14.3}",
+                label, e.rate_dps.rmse, e.rate_dps.max, e.attitude_deg.max, e.horizontal_m.max, e.vertical_m.max
+            );
+        }
+    }
+}

@@ -1,0 +1,173 @@
+//! `abins simulate`: a truth trajectory seen through an accelerometer array
+//! (and a reference gyro), written as an MCAP log with truth topics.
+
+use super::errors::{accel_errors, gyro_errors};
+use crate::simulate::{SimSample, Simulation};
+use abins_replay::ros2::{AccelerometerArray, Header, Imu, NavSatFix, QuaternionStamped, TwistStamped};
+use abins_replay::{ChannelId, GeometryFile, McapOut};
+use abins_trajectory::{Scenario, Trajectory};
+use anyhow::Context;
+use nalgebra::{Quaternion, Vector3};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Truth topics every simulated log carries.
+pub const TRUTH_IMU_TOPIC: &str = "/abins/truth/imu";
+/// Truth position.
+pub const TRUTH_FIX_TOPIC: &str = "/abins/truth/navsat";
+/// Truth attitude `q_nb`.
+pub const TRUTH_ATTITUDE_TOPIC: &str = "/abins/truth/attitude";
+/// Truth NED velocity (in `linear`).
+pub const TRUTH_VELOCITY_TOPIC: &str = "/abins/truth/velocity";
+/// Metadata record holding the scenario (so `replay` can compare against truth).
+pub const SCENARIO_METADATA: &str = "abins_scenario";
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Built-in scenario name (stationary, sine-velocity, spinning-projectile,
+    /// coning, turning-vehicle, tumbling) or a scenario TOML file.
+    #[arg(long)]
+    pub scenario: String,
+    /// Array geometry file (TOML, see fixtures/geometry/).
+    #[arg(long, value_name = "FILE")]
+    pub geometry: PathBuf,
+    /// Output MCAP.
+    #[arg(short = 'o', long = "out", value_name = "OUT.mcap")]
+    pub out: PathBuf,
+    /// Sample rate, Hz.
+    #[arg(long, default_value_t = 1000.0)]
+    pub rate: f64,
+    /// Accelerometer errors: ideal, mems, navigation, or a TOML file.
+    #[arg(long, default_value = "mems")]
+    pub errors: String,
+    /// Reference gyro errors: ideal, mems, navigation, or a TOML file.
+    #[arg(long, default_value = "ideal")]
+    pub gyro_errors: String,
+    /// Seed of every random draw.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+/// Load a scenario by name or from a TOML file.
+pub fn load_scenario(name_or_path: &str) -> anyhow::Result<Scenario> {
+    if let Some(s) = Scenario::named(name_or_path) {
+        return Ok(s);
+    }
+    let text = std::fs::read_to_string(name_or_path).with_context(|| {
+        format!("{name_or_path}: neither a built-in scenario ({}) nor a readable file", Scenario::names().join(", "))
+    })?;
+    Scenario::from_toml_str(&text).with_context(|| format!("{name_or_path}: not a valid scenario"))
+}
+
+struct Channels {
+    array: Option<ChannelId<AccelerometerArray>>,
+    imus: Vec<(ChannelId<Imu>, nalgebra::Matrix3<f64>, usize)>,
+    truth_imu: ChannelId<Imu>,
+    fix: ChannelId<NavSatFix>,
+    attitude: ChannelId<QuaternionStamped>,
+    velocity: ChannelId<TwistStamped>,
+}
+
+fn quat(q: &nalgebra::UnitQuaternion<f64>) -> Quaternion<f64> {
+    *q.quaternion()
+}
+
+fn imu_message(time_s: f64, frame: &str, omega: Vector3<f64>, accel: Vector3<f64>) -> Imu {
+    let mut m = Imu {
+        header: Header::at(time_s, frame),
+        angular_velocity: omega,
+        linear_acceleration: accel,
+        ..Default::default()
+    };
+    m.orientation_covariance[0] = -1.0; // no orientation estimate
+    m
+}
+
+fn write_sample(out: &mut McapOut, ch: &Channels, geometry: &GeometryFile, s: &SimSample) -> anyhow::Result<()> {
+    let t = s.time_s;
+    let n_single = geometry.element_count();
+    if let Some(c) = &ch.array {
+        let msg = AccelerometerArray {
+            header: Header::at(t, "array"),
+            specific_force: s.readings.values_mps2[..n_single].to_vec(),
+            saturated: s.readings.saturated[..n_single].to_vec(),
+        };
+        out.write(c, t, &msg)?;
+    }
+    for (c, array_from_sensor, first) in &ch.imus {
+        let v = &s.readings.values_mps2;
+        let accel = Vector3::new(v[*first], v[first + 1], v[first + 2]);
+        // Each IMU's gyro reports the array's rate in its own axes.
+        let omega = array_from_sensor.transpose() * s.gyro.omega_ib_b;
+        out.write(c, t, &imu_message(t, c.topic(), omega, accel))?;
+    }
+    out.write(&ch.truth_imu, t, &imu_message(t, "array", s.gyro.omega_ib_b, s.truth.f_b))?;
+    let fix = NavSatFix {
+        header: Header::at(t, "truth"),
+        latitude: s.truth.lat_rad.to_degrees(),
+        longitude: s.truth.lon_rad.to_degrees(),
+        altitude: s.truth.alt_m,
+        ..Default::default()
+    };
+    out.write(&ch.fix, t, &fix)?;
+    out.write(&ch.attitude, t, &QuaternionStamped { header: Header::at(t, "ned"), quaternion: quat(&s.truth.q_nb) })?;
+    let vel = TwistStamped { header: Header::at(t, "ned"), linear: s.truth.v_n, angular: s.truth.omega_ib_b };
+    out.write(&ch.velocity, t, &vel)?;
+    Ok(())
+}
+
+/// Simulate into `out`; returns the number of samples written.
+pub fn simulate_to(
+    scenario: &Scenario,
+    geometry: &GeometryFile,
+    accel: &abins_sensor_model::ErrorSpec,
+    gyro: &abins_sensor_model::GyroErrorSpec,
+    rate_hz: f64,
+    seed: u64,
+    path: &Path,
+) -> anyhow::Result<u64> {
+    let traj = Trajectory::try_new(scenario).context("scenario")?;
+    let sim = Simulation::try_new(traj, geometry.geometry().clone(), accel, gyro, rate_hz, seed)?;
+    let mut out = McapOut::create(path)?;
+    let array = match geometry.array_topic() {
+        Some(topic) => Some(out.channel::<AccelerometerArray>(topic)?),
+        None => None,
+    };
+    let n_single = geometry.element_count();
+    let mut imus = Vec::new();
+    for (j, imu) in geometry.imus().iter().enumerate() {
+        imus.push((out.channel::<Imu>(&imu.topic)?, imu.imu.array_from_sensor, n_single + 3 * j));
+    }
+    let ch = Channels {
+        array,
+        imus,
+        truth_imu: out.channel(TRUTH_IMU_TOPIC)?,
+        fix: out.channel(TRUTH_FIX_TOPIC)?,
+        attitude: out.channel(TRUTH_ATTITUDE_TOPIC)?,
+        velocity: out.channel(TRUTH_VELOCITY_TOPIC)?,
+    };
+    out.geometry(geometry)?;
+    let mut meta = BTreeMap::new();
+    meta.insert("toml".to_owned(), scenario.to_toml_string()?);
+    meta.insert("rate_hz".to_owned(), rate_hz.to_string());
+    meta.insert("seed".to_owned(), seed.to_string());
+    out.metadata(SCENARIO_METADATA, meta)?;
+    let mut n = 0;
+    for s in sim {
+        write_sample(&mut out, &ch, geometry, &s?)?;
+        n += 1;
+    }
+    out.finish()?;
+    Ok(n)
+}
+
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let scenario = load_scenario(&a.scenario)?;
+    let geometry = GeometryFile::load(&a.geometry)?;
+    let accel = accel_errors(&a.errors)?;
+    let gyro = gyro_errors(&a.gyro_errors)?;
+    let n = simulate_to(&scenario, &geometry, &accel, &gyro, a.rate, a.seed, &a.out)
+        .with_context(|| format!("simulating into {}", a.out.display()))?;
+    eprintln!("wrote {} ({n} array samples at {} Hz)", a.out.display(), a.rate);
+    Ok(())
+}

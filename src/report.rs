@@ -1,0 +1,234 @@
+//! The replay report: `summary.json`, `timeseries.csv` and PNG plots, in one
+//! directory. Memory stays bounded however long the log: the CSV is
+//! streamed and the plots keep a decimated copy of each series.
+
+use crate::pipeline::ChainErrors;
+use abins_navigation::NavState;
+use abins_replay::AtomicFile;
+use abins_report::{Chart, Mark, Series};
+use anyhow::Context;
+use serde::Serialize;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// At most this many points per plotted series (then every other one is dropped).
+const MAX_PLOT_POINTS: usize = 4000;
+
+/// A series thinned to at most [`MAX_PLOT_POINTS`] by halving its density
+/// whenever it fills up (memory independent of the log length).
+#[derive(Debug, Default)]
+struct Thinned {
+    points: Vec<(f64, f64)>,
+    stride: u64,
+    seen: u64,
+}
+
+impl Thinned {
+    fn push(&mut self, x: f64, y: f64) {
+        if self.stride == 0 {
+            self.stride = 1;
+        }
+        if self.seen.is_multiple_of(self.stride) {
+            self.points.push((x, y));
+            if self.points.len() >= MAX_PLOT_POINTS {
+                self.points = self.points.iter().step_by(2).copied().collect();
+                self.stride *= 2;
+            }
+        }
+        self.seen += 1;
+    }
+}
+
+/// Errors of one sample for the report (NaN where a reference is absent).
+#[derive(Debug, Clone, Copy)]
+pub struct Row {
+    /// Time, s.
+    pub time_s: f64,
+    /// Accelerometric ω, rad/s.
+    pub omega_accel: nalgebra::Vector3<f64>,
+    /// Gyro ω, rad/s.
+    pub omega_gyro: Option<nalgebra::Vector3<f64>>,
+    /// True ω, rad/s.
+    pub omega_truth: Option<nalgebra::Vector3<f64>>,
+    /// Accelerometric navigation state.
+    pub accel: NavState,
+    /// Gyro-based navigation state.
+    pub gyro: Option<NavState>,
+    /// True state.
+    pub truth: Option<NavState>,
+}
+
+/// Collects rows and writes the report directory.
+pub struct ReportWriter {
+    dir: PathBuf,
+    csv: AtomicFile,
+    origin: Option<NavState>,
+    plots: [Thinned; 12],
+}
+
+const CSV_HEADER: &str = "time,wx_accel,wy_accel,wz_accel,wx_gyro,wy_gyro,wz_gyro,wx_truth,wy_truth,wz_truth,\
+rate_err_vs_gyro_dps,rate_err_vs_truth_dps,att_err_vs_gyro_deg,att_err_vs_truth_deg,\
+horiz_err_vs_gyro_m,horiz_err_vs_truth_m,vert_err_vs_gyro_m,vert_err_vs_truth_m,\
+lat_accel,lon_accel,alt_accel,lat_gyro,lon_gyro,alt_gyro";
+
+impl ReportWriter {
+    /// Create `dir` (if needed) and start `timeseries.csv` in it.
+    pub fn create(dir: &Path) -> anyhow::Result<Self> {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create the report directory", dir.display()))?;
+        let mut csv = AtomicFile::create(&dir.join("timeseries.csv"))?;
+        writeln!(csv.writer(), "{CSV_HEADER}").with_context(|| format!("{}: write", dir.display()))?;
+        Ok(ReportWriter { dir: dir.to_owned(), csv, origin: None, plots: Default::default() })
+    }
+
+    /// Add one sample.
+    pub fn add(&mut self, r: &Row) -> anyhow::Result<()> {
+        let nan3 = nalgebra::Vector3::repeat(f64::NAN);
+        let rate_err =
+            |w: Option<nalgebra::Vector3<f64>>| w.map_or(f64::NAN, |w| (r.omega_accel - w).norm().to_degrees());
+        let diff = |s: &Option<NavState>| s.map(|s| r.accel.difference(&s));
+        let (dg, dt) = (diff(&r.gyro), diff(&r.truth));
+        let att =
+            |d: Option<abins_navigation::StateDifference>| d.map_or(f64::NAN, |d| d.attitude_angle_rad().to_degrees());
+        let hor = |d: Option<abins_navigation::StateDifference>| d.map_or(f64::NAN, |d| d.horizontal_m());
+        let ver = |d: Option<abins_navigation::StateDifference>| d.map_or(f64::NAN, |d| d.down_m.abs());
+        let wg = r.omega_gyro.unwrap_or(nan3);
+        let wt = r.omega_truth.unwrap_or(nan3);
+        let (lg, log, ag) = r
+            .gyro
+            .map_or((f64::NAN, f64::NAN, f64::NAN), |g| (g.lat_rad.to_degrees(), g.lon_rad.to_degrees(), g.alt_m));
+        let values = [
+            r.time_s,
+            r.omega_accel.x,
+            r.omega_accel.y,
+            r.omega_accel.z,
+            wg.x,
+            wg.y,
+            wg.z,
+            wt.x,
+            wt.y,
+            wt.z,
+            rate_err(r.omega_gyro),
+            rate_err(r.omega_truth),
+            att(dg),
+            att(dt),
+            hor(dg),
+            hor(dt),
+            ver(dg),
+            ver(dt),
+            r.accel.lat_rad.to_degrees(),
+            r.accel.lon_rad.to_degrees(),
+            r.accel.alt_m,
+            lg,
+            log,
+            ag,
+        ];
+        let line: Vec<String> =
+            values.iter().map(|v| if v.is_nan() { String::new() } else { format!("{v}") }).collect();
+        writeln!(self.csv.writer(), "{}", line.join(",")).with_context(|| format!("{}: write", self.dir.display()))?;
+
+        // Plots: errors against time, and the track in local north/east metres.
+        let origin = *self.origin.get_or_insert(r.truth.unwrap_or(r.accel));
+        let t = r.time_s;
+        for (k, v) in [values[10], values[11], values[12], values[13], values[14], values[15], values[16], values[17]]
+            .into_iter()
+            .enumerate()
+        {
+            if v.is_finite() {
+                self.plots[k].push(t, v);
+            }
+        }
+        let ne = |s: &NavState| {
+            let d = s.difference(&origin);
+            (d.east_m, d.north_m)
+        };
+        let (e, n) = ne(&r.accel);
+        self.plots[8].push(e, n);
+        if let Some(g) = &r.gyro {
+            let (e, n) = ne(g);
+            self.plots[9].push(e, n);
+        }
+        if let Some(tr) = &r.truth {
+            let (e, n) = ne(tr);
+            self.plots[10].push(e, n);
+        }
+        Ok(())
+    }
+
+    /// Write `summary.json` and the plots, and complete the CSV.
+    pub fn finish(self, summary: &impl Serialize) -> anyhow::Result<()> {
+        let json = serde_json::to_string_pretty(summary).context("summary to JSON")?;
+        let mut f = AtomicFile::create(&self.dir.join("summary.json"))?;
+        f.writer().write_all(json.as_bytes()).with_context(|| format!("{}: write", self.dir.display()))?;
+        f.commit()?;
+        self.csv.commit()?;
+        let series = |name: &str, t: &Thinned| Series { name: name.into(), points: t.points.clone(), mark: Mark::Line };
+        let p = &self.plots;
+        let charts = [
+            (
+                "rate_error.png",
+                "Angular-rate error of the accelerometric solution",
+                "|w_accel - w_ref|, deg/s",
+                [(0, "vs gyro"), (1, "vs truth")],
+            ),
+            (
+                "attitude_error.png",
+                "Attitude error of the accelerometric chain",
+                "attitude error, deg",
+                [(2, "vs gyro chain"), (3, "vs truth")],
+            ),
+            (
+                "position_error.png",
+                "Horizontal position error of the accelerometric chain",
+                "horizontal error, m",
+                [(4, "vs gyro chain"), (5, "vs truth")],
+            ),
+            (
+                "vertical_error.png",
+                "Vertical position error of the accelerometric chain",
+                "vertical error, m",
+                [(6, "vs gyro chain"), (7, "vs truth")],
+            ),
+        ];
+        for (file, title, y_label, which) in charts {
+            let s: Vec<Series> =
+                which.iter().filter(|(k, _)| !p[*k].points.is_empty()).map(|(k, n)| series(n, &p[*k])).collect();
+            if s.is_empty() {
+                continue;
+            }
+            let chart = Chart {
+                title: title.into(),
+                x_label: "time, s".into(),
+                y_label: y_label.into(),
+                series: s,
+                ..Default::default()
+            };
+            chart.write_png(&self.dir.join(file), 1000, 560)?;
+        }
+        let track: Vec<Series> = [(8, "accelerometric"), (9, "gyro-based"), (10, "truth")]
+            .iter()
+            .filter(|(k, _)| !p[*k].points.is_empty())
+            .map(|(k, n)| series(n, &p[*k]))
+            .collect();
+        let chart = Chart {
+            title: "Trajectory (local east/north from the start)".into(),
+            x_label: "east, m".into(),
+            y_label: "north, m".into(),
+            series: track,
+            ..Default::default()
+        };
+        chart.write_png(&self.dir.join("trajectory.png"), 900, 800)?;
+        Ok(())
+    }
+}
+
+/// The part of `summary.json` that compares the chains.
+#[derive(Debug, Default, Serialize)]
+pub struct Comparison {
+    /// Accelerometric chain against the gyro-based chain.
+    pub accel_vs_gyro: Option<ChainErrors>,
+    /// Accelerometric chain against truth.
+    pub accel_vs_truth: Option<ChainErrors>,
+    /// Gyro-based chain against truth.
+    pub gyro_vs_truth: Option<ChainErrors>,
+}
