@@ -55,11 +55,6 @@ impl Simulation {
             n,
         })
     }
-
-    /// The trajectory being simulated.
-    pub fn trajectory(&self) -> &Trajectory {
-        &self.trajectory
-    }
 }
 
 impl Iterator for Simulation {

@@ -87,10 +87,27 @@ fn regress_bounds_plots_and_rejects_bad_input() {
 }
 
 #[test]
-fn regress_demo_runs() {
-    let o = abins(&["demo"]);
+fn regress_demo_runs_and_writes_logs_outputs_and_reports() {
+    let dir = scratch("demo");
+    let o = abins(&["demo", "--out-dir", dir.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stdout(&o).contains("spinning-projectile"));
+    assert!(stdout(&o).contains("accelerometric vs truth"), "{}", stdout(&o));
+    for grade in ["mems", "navigation"] {
+        for f in [format!("spinning_projectile_{grade}.mcap"), format!("replay_{grade}.mcap")] {
+            assert!(dir.join(&f).is_file(), "{f} missing");
+        }
+        for f in [
+            "summary.json",
+            "timeseries.csv",
+            "rate_error.png",
+            "attitude_error.png",
+            "position_error.png",
+            "trajectory.png",
+        ] {
+            assert!(dir.join(format!("report_{grade}")).join(f).is_file(), "report_{grade}/{f} missing");
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 fn write(path: &Path, text: &str) {

@@ -8,9 +8,14 @@ use abins_attitude::{IncrementAlgorithm, IncrementSample, RateAlgorithm, RateSam
 use abins_navigation::{EarthModel, ImuInput, StateDifference, Strapdown};
 use abins_trajectory::{Scenario, Trajectory};
 use anyhow::Context;
+use std::path::{Path, PathBuf};
 
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Where the simulated logs, replay outputs and reports go.
+    #[arg(long, default_value = "abins-demo", value_name = "DIR")]
+    out_dir: PathBuf,
+}
 
 /// Largest absolute errors over a run.
 #[derive(Debug, Default, Clone, Copy)]
@@ -57,75 +62,73 @@ fn run(traj: &Trajectory, rate_hz: f64, input: ImuInput) -> anyhow::Result<Worst
     Ok(worst)
 }
 
-/// The paper's block on a spinning projectile, through both chains.
-fn accelerometric(rate_hz: f64, seed: u64) -> anyhow::Result<()> {
-    use abins_sensor_model::{ErrorSpec, GyroErrorSpec};
-    let duration =
-        Trajectory::try_new(&Scenario::named("spinning-projectile").context("built-in scenario")?)?.duration_s();
-    println!(
-        "The paper's six radial accelerometers (rho = 0.1 m) on a projectile spinning at 5 rev/s, {rate_hz} Hz, {duration} s:\n"
-    );
-    println!(
-        "{:<18} {:<30} {:>16} {:>13} {:>13} {:>13} {:>13}",
-        "sensors", "chain", "rate RMSE deg/s", "att. max deg", "horiz. max m", "vert. max m", "vel. max m/s"
-    );
+/// The paper's block on a spinning projectile: simulate to MCAP, replay
+/// through both chains, report.
+fn accelerometric(out_dir: &Path) -> anyhow::Result<()> {
+    use super::replay::{self, print_summary};
+    use super::simulate::{SimulationSpec, simulate_to};
+    use super::strapdown::{ChainArgs, EarthArg, GravityArg, IncrementArg, RateArg};
+    use abins_replay::GeometryFile;
+    use abins_sensor_model::{ArrayGeometry, ErrorSpec, GyroErrorSpec};
+
+    std::fs::create_dir_all(out_dir).with_context(|| format!("{}: cannot create", out_dir.display()))?;
+    let scenario = Scenario::named("spinning-projectile").context("built-in scenario")?;
+    let geometry = GeometryFile::from_geometry(
+        &ArrayGeometry::six_radial(0.1)?,
+        Some("/accel_array"),
+        &[],
+        Some("/abins/truth/imu"),
+    )?;
+    println!("The paper's six radial accelerometers (rho = 0.1 m) on a projectile spinning at 5 rev/s, 1 kHz, 20 s:");
     for (grade, accel, gyro) in [
-        ("MEMS", ErrorSpec::realistic(), GyroErrorSpec::realistic()),
-        ("navigation-grade", ErrorSpec::navigation_grade(), GyroErrorSpec::navigation_grade()),
+        ("mems", ErrorSpec::realistic(), GyroErrorSpec::realistic()),
+        ("navigation", ErrorSpec::navigation_grade(), GyroErrorSpec::navigation_grade()),
     ] {
-        accelerometric_grade(grade, &accel, &gyro, rate_hz, seed)?;
+        let log = out_dir.join(format!("spinning_projectile_{grade}.mcap"));
+        let spec = SimulationSpec {
+            scenario: &scenario,
+            geometry: &geometry,
+            accel: &accel,
+            gyro: &gyro,
+            rate_hz: 1000.0,
+            seed: 1,
+            truth: true,
+        };
+        simulate_to(&spec, &log)?;
+        let sigma = abins_sensor_model::white_noise_sigma(accel.noise_density_mps2_per_sqrt_hz, 1000.0)?.max(1e-4);
+        let args = replay::Args {
+            input: log.clone(),
+            geometry: None,
+            solver: None,
+            sigma,
+            init: Default::default(),
+            chain: ChainArgs {
+                earth: EarthArg::Wgs84,
+                gravity: GravityArg::Wgs84,
+                flat_gravity: 9.80665,
+                increment_algorithm: IncrementArg::ThreeSample,
+                rate_algorithm: RateArg::Quadratic,
+            },
+            out: Some(out_dir.join(format!("replay_{grade}.mcap"))),
+            report: Some(out_dir.join(format!("report_{grade}"))),
+            quiet: true,
+        };
+        let summary = replay::replay(&args)?;
+        println!("\n{grade}-grade accelerometers and gyros:");
+        print_summary(&summary);
+        println!(
+            "  log {}, output {}, report {}",
+            log.display(),
+            args.out.as_ref().map_or(String::new(), |p| p.display().to_string()),
+            args.report.as_ref().map_or(String::new(), |p| p.display().to_string())
+        );
     }
     println!();
     Ok(())
 }
 
-fn accelerometric_grade(
-    grade: &str,
-    accel_errors: &abins_sensor_model::ErrorSpec,
-    gyro_errors: &abins_sensor_model::GyroErrorSpec,
-    rate_hz: f64,
-    seed: u64,
-) -> anyhow::Result<()> {
-    use crate::pipeline::{ChainErrors, Chains, SolverChoice, build_solver};
-    use crate::simulate::Simulation;
-    use abins_sensor_model::ArrayGeometry;
-
-    let traj = Trajectory::try_new(&Scenario::named("spinning-projectile").context("built-in scenario")?)?;
-    let geometry = ArrayGeometry::six_radial(0.1)?;
-    let sim = Simulation::try_new(traj, geometry.clone(), accel_errors, gyro_errors, rate_hz, seed)?;
-    let truth0 = sim.trajectory().state_at(0.0);
-    let sigma = abins_sensor_model::white_noise_sigma(accel_errors.noise_density_mps2_per_sqrt_hz, rate_hz)?;
-    let solver = build_solver(SolverChoice::ClosedForm, &geometry, sigma, Some(truth0.omega_ib_b))?;
-    let earth = EarthModel::Wgs84 { gravity: sim.trajectory().gravity_model() };
-    let mut chains = Chains::try_new(solver, truth0.nav_state(), earth, true, 1.0 / rate_hz)?;
-    let (mut accel_vs_truth, mut gyro_vs_truth, mut accel_vs_gyro) =
-        (ChainErrors::default(), ChainErrors::default(), ChainErrors::default());
-    for s in sim {
-        let s = s?;
-        let step = chains.step(s.time_s, &s.readings.values_mps2, Some(s.gyro.omega_ib_b))?;
-        let truth = s.truth.nav_state();
-        let w_hat = step.solution.omega_ib_b;
-        accel_vs_truth.add(Some((w_hat - s.truth.omega_ib_b).norm()), &step.accel.difference(&truth));
-        if let Some(g) = &step.gyro {
-            gyro_vs_truth.add(Some((s.gyro.omega_ib_b - s.truth.omega_ib_b).norm()), &g.difference(&truth));
-            accel_vs_gyro.add(Some((w_hat - s.gyro.omega_ib_b).norm()), &step.accel.difference(g));
-        }
-    }
-    for (label, e) in [
-        ("accelerometric vs truth", &accel_vs_truth),
-        ("gyro-based vs truth", &gyro_vs_truth),
-        ("accelerometric vs gyro-based", &accel_vs_gyro),
-    ] {
-        println!(
-            "{:<18} {:<30} {:>16.4} {:>13.4} {:>13.3} {:>13.3} {:>13.4}",
-            grade, label, e.rate_dps.rmse, e.attitude_deg.max, e.horizontal_m.max, e.vertical_m.max, e.velocity_mps.max
-        );
-    }
-    Ok(())
-}
-
-pub fn run_demo(_a: Args) -> anyhow::Result<()> {
-    accelerometric(1000.0, 1)?;
+pub fn run_demo(a: Args) -> anyhow::Result<()> {
+    accelerometric(&a.out_dir)?;
     println!("The gyro-based chain alone on exact truth (ideal IMU) -> error against truth:\n");
     println!(
         "{:<22} {:>7} {:>6} {:<24} {:>13} {:>13} {:>13} {:>13}",

@@ -46,6 +46,10 @@ pub struct Args {
     /// Seed of every random draw.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Write only what a real recording would hold (the sensor topics and
+    /// the reference gyro): no pose-truth topics, no embedded scenario.
+    #[arg(long)]
+    pub no_truth: bool,
 }
 
 /// Load a scenario by name or from a TOML file.
@@ -63,6 +67,10 @@ struct Channels {
     array: Option<ChannelId<AccelerometerArray>>,
     imus: Vec<(ChannelId<Imu>, nalgebra::Matrix3<f64>, usize)>,
     truth_imu: ChannelId<Imu>,
+    pose: Option<PoseTruth>,
+}
+
+struct PoseTruth {
     fix: ChannelId<NavSatFix>,
     attitude: ChannelId<QuaternionStamped>,
     velocity: ChannelId<TwistStamped>,
@@ -102,6 +110,9 @@ fn write_sample(out: &mut McapOut, ch: &Channels, geometry: &GeometryFile, s: &S
         out.write(c, t, &imu_message(t, c.topic(), omega, accel))?;
     }
     out.write(&ch.truth_imu, t, &imu_message(t, "array", s.gyro.omega_ib_b, s.truth.f_b))?;
+    let Some(p) = &ch.pose else {
+        return Ok(());
+    };
     let fix = NavSatFix {
         header: Header::at(t, "truth"),
         latitude: s.truth.lat_rad.to_degrees(),
@@ -109,23 +120,28 @@ fn write_sample(out: &mut McapOut, ch: &Channels, geometry: &GeometryFile, s: &S
         altitude: s.truth.alt_m,
         ..Default::default()
     };
-    out.write(&ch.fix, t, &fix)?;
-    out.write(&ch.attitude, t, &QuaternionStamped { header: Header::at(t, "ned"), quaternion: quat(&s.truth.q_nb) })?;
+    out.write(&p.fix, t, &fix)?;
+    out.write(&p.attitude, t, &QuaternionStamped { header: Header::at(t, "ned"), quaternion: quat(&s.truth.q_nb) })?;
     let vel = TwistStamped { header: Header::at(t, "ned"), linear: s.truth.v_n, angular: s.truth.omega_ib_b };
-    out.write(&ch.velocity, t, &vel)?;
+    out.write(&p.velocity, t, &vel)?;
     Ok(())
 }
 
-/// Simulate into `out`; returns the number of samples written.
-pub fn simulate_to(
-    scenario: &Scenario,
-    geometry: &GeometryFile,
-    accel: &abins_sensor_model::ErrorSpec,
-    gyro: &abins_sensor_model::GyroErrorSpec,
-    rate_hz: f64,
-    seed: u64,
-    path: &Path,
-) -> anyhow::Result<u64> {
+/// What to simulate.
+pub struct SimulationSpec<'a> {
+    pub scenario: &'a Scenario,
+    pub geometry: &'a GeometryFile,
+    pub accel: &'a abins_sensor_model::ErrorSpec,
+    pub gyro: &'a abins_sensor_model::GyroErrorSpec,
+    pub rate_hz: f64,
+    pub seed: u64,
+    /// Pose-truth topics and the embedded scenario.
+    pub truth: bool,
+}
+
+/// Simulate into `path`; returns the number of samples written.
+pub fn simulate_to(spec: &SimulationSpec<'_>, path: &Path) -> anyhow::Result<u64> {
+    let SimulationSpec { scenario, geometry, accel, gyro, rate_hz, seed, truth } = *spec;
     let traj = Trajectory::try_new(scenario).context("scenario")?;
     let sim = Simulation::try_new(traj, geometry.geometry().clone(), accel, gyro, rate_hz, seed)?;
     let mut out = McapOut::create(path)?;
@@ -141,17 +157,25 @@ pub fn simulate_to(
     let ch = Channels {
         array,
         imus,
-        truth_imu: out.channel(TRUTH_IMU_TOPIC)?,
-        fix: out.channel(TRUTH_FIX_TOPIC)?,
-        attitude: out.channel(TRUTH_ATTITUDE_TOPIC)?,
-        velocity: out.channel(TRUTH_VELOCITY_TOPIC)?,
+        truth_imu: out.channel(geometry.reference_gyro_topic().unwrap_or(TRUTH_IMU_TOPIC))?,
+        pose: None,
+    };
+    let ch = if truth {
+        let pose = PoseTruth {
+            fix: out.channel(TRUTH_FIX_TOPIC)?,
+            attitude: out.channel(TRUTH_ATTITUDE_TOPIC)?,
+            velocity: out.channel(TRUTH_VELOCITY_TOPIC)?,
+        };
+        let mut meta = BTreeMap::new();
+        meta.insert("toml".to_owned(), scenario.to_toml_string()?);
+        meta.insert("rate_hz".to_owned(), rate_hz.to_string());
+        meta.insert("seed".to_owned(), seed.to_string());
+        out.metadata(SCENARIO_METADATA, meta)?;
+        Channels { pose: Some(pose), ..ch }
+    } else {
+        ch
     };
     out.geometry(geometry)?;
-    let mut meta = BTreeMap::new();
-    meta.insert("toml".to_owned(), scenario.to_toml_string()?);
-    meta.insert("rate_hz".to_owned(), rate_hz.to_string());
-    meta.insert("seed".to_owned(), seed.to_string());
-    out.metadata(SCENARIO_METADATA, meta)?;
     let mut n = 0;
     for s in sim {
         write_sample(&mut out, &ch, geometry, &s?)?;
@@ -166,8 +190,16 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let geometry = GeometryFile::load(&a.geometry)?;
     let accel = accel_errors(&a.errors)?;
     let gyro = gyro_errors(&a.gyro_errors)?;
-    let n = simulate_to(&scenario, &geometry, &accel, &gyro, a.rate, a.seed, &a.out)
-        .with_context(|| format!("simulating into {}", a.out.display()))?;
+    let spec = SimulationSpec {
+        scenario: &scenario,
+        geometry: &geometry,
+        accel: &accel,
+        gyro: &gyro,
+        rate_hz: a.rate,
+        seed: a.seed,
+        truth: !a.no_truth,
+    };
+    let n = simulate_to(&spec, &a.out).with_context(|| format!("simulating into {}", a.out.display()))?;
     eprintln!("wrote {} ({n} array samples at {} Hz)", a.out.display(), a.rate);
     Ok(())
 }
