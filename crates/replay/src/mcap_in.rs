@@ -2,8 +2,12 @@
 //! [`ArraySample`] per sampling instant.
 //!
 //! The file is read front to back through mcap's sans-io linear reader with
-//! chunk CRCs checked; only the current record (at most one decompressed
-//! chunk) and a small window of open sample groups are held in memory.
+//! chunk CRCs checked (each chunk is decompressed whole and its CRC checked
+//! before any of its records is used); only the current record (at most one
+//! decompressed chunk) and a small window of open sample groups are held in
+//! memory. Group buffers are recycled, so the per-sample work allocates
+//! nothing once the window is warm ([`ArrayLogReader::next_sample_into`]
+//! also reuses the caller's sample).
 //!
 //! Grouping: IMU topics (`sensor_msgs/msg/Imu`), the array topic
 //! (`abins_msgs/msg/AccelerometerArray`) and the reference gyro
@@ -46,6 +50,17 @@ pub const SKIP_DOUBLE_IN_GROUP: &str = "double_in_group";
 /// ±2000 °/s gyro at 16.4 LSB/(°/s) tops out at 32767/16.4 = 1998 °/s, just
 /// under the nominal range, so an exact comparison would never fire.
 pub const GYRO_SATURATION_FRACTION: f64 = 0.995;
+
+/// Largest decompressed chunk accepted, bytes. Writers use chunks of a few
+/// MiB; a corrupt length field must not make the reader allocate more.
+pub(crate) const MAX_CHUNK_BYTES: usize = 256 << 20;
+
+/// The mcap reader's record-length limit for a file of `size` bytes: a
+/// record cannot be longer than the file, but a decompressed chunk can (up
+/// to [`MAX_CHUNK_BYTES`]), and the mcap crate applies one limit to both.
+pub(crate) fn record_length_limit(size: u64) -> usize {
+    usize::try_from(size).unwrap_or(usize::MAX).max(MAX_CHUNK_BYTES)
+}
 
 /// How to read and group messages.
 #[derive(Debug, Clone, PartialEq)]
@@ -152,10 +167,21 @@ struct State {
     n_elements: usize,
     members: Vec<Member>,
     topic_member: HashMap<String, usize>,
-    channel_member: HashMap<u16, usize>,
+    /// Member per channel id (indexed by id; a lookup per message).
+    channel_member: Vec<Option<usize>>,
+    /// For each entry of `stats.messages_per_topic`, in map order, the
+    /// member whose `messages` it mirrors (synced on each return to the caller).
+    per_topic_member: Vec<usize>,
+    has_reference: bool,
     schemas: HashMap<u16, (String, String)>,
     groups: VecDeque<Group>,
-    ready: VecDeque<ArraySample>,
+    /// Complete groups waiting to be returned.
+    ready: VecDeque<Group>,
+    /// Closed groups whose buffers are reused for new ones.
+    free: Vec<Group>,
+    /// Decode buffers of the array message (reused).
+    scratch_force: Vec<f64>,
+    scratch_saturated: Vec<bool>,
     last_closed_ns: Option<i64>,
     tolerance_ns: i64,
     past_data_end: bool,
@@ -209,16 +235,24 @@ impl ArrayLogReader {
         if let Some(topic) = geometry.reference_gyro_topic() {
             members.push(Member { topic: topic.to_owned(), kind: Kind::Gyro, messages: 0, last_stamp_ns: None });
         }
-        let topic_member = members.iter().enumerate().map(|(i, m)| (m.topic.clone(), i)).collect();
+        let topic_member: HashMap<String, usize> =
+            members.iter().enumerate().map(|(i, m)| (m.topic.clone(), i)).collect();
         let stats = ReplayStats {
             messages_per_topic: members.iter().map(|m| (m.topic.clone(), 0)).collect(),
             ..ReplayStats::default()
         };
-        // A record cannot be longer than the file: this bounds what a corrupt
-        // length field can make the reader buffer.
-        let limit = usize::try_from(size).unwrap_or(usize::MAX).max(1024);
+        // A topic named twice is read by the member the topic map keeps.
+        let per_topic_member = stats.messages_per_topic.keys().map(|t| topic_member[t]).collect();
+        let has_reference = members.iter().any(|m| m.kind == Kind::Gyro);
+        let limit = record_length_limit(size);
+        // Prevalidation decompresses each chunk in one go and checks its CRC
+        // before yielding records: the same check as streaming validation,
+        // made earlier, and far fewer decompressor calls than one per record.
         let linear = LinearReader::new_with_options(
-            LinearReaderOptions::default().with_validate_chunk_crcs(true).with_record_length_limit(limit),
+            LinearReaderOptions::default()
+                .with_validate_chunk_crcs(true)
+                .with_prevalidate_chunk_crcs(true)
+                .with_record_length_limit(limit),
         );
         Ok(ArrayLogReader {
             path: path.to_owned(),
@@ -231,10 +265,15 @@ impl ArrayLogReader {
                 n_elements: geometry.geometry().len(),
                 members,
                 topic_member,
-                channel_member: HashMap::new(),
+                channel_member: Vec::new(),
+                per_topic_member,
+                has_reference,
                 schemas: HashMap::new(),
                 groups: VecDeque::new(),
                 ready: VecDeque::new(),
+                free: Vec::new(),
+                scratch_force: Vec::new(),
+                scratch_saturated: Vec::new(),
                 last_closed_ns: None,
                 past_data_end: false,
                 finished: false,
@@ -250,13 +289,36 @@ impl ArrayLogReader {
 
     /// The next sample, `None` at the end of the file.
     pub fn next_sample(&mut self) -> Result<Option<ArraySample>, ReplayError> {
+        let mut s = ArraySample {
+            time_s: 0.0,
+            stamp_ns: 0,
+            readings_mps2: Vec::new(),
+            saturated: Vec::new(),
+            gyro_truth_b: None,
+            gyro_saturated: false,
+        };
+        Ok(self.next_sample_into(&mut s)?.then_some(s))
+    }
+
+    /// [`Self::next_sample`] into `out`, reusing its buffers: `Ok(true)` when
+    /// `out` holds the next sample, `Ok(false)` at the end of the file (then
+    /// `out` is unchanged).
+    pub fn next_sample_into(&mut self, out: &mut ArraySample) -> Result<bool, ReplayError> {
+        let res = self.advance(out);
+        self.state.sync_stats();
+        res
+    }
+
+    fn advance(&mut self, out: &mut ArraySample) -> Result<bool, ReplayError> {
         loop {
-            if let Some(s) = self.state.ready.pop_front() {
+            if let Some(g) = self.state.ready.pop_front() {
                 self.state.stats.samples_read += 1;
-                return Ok(Some(s));
+                self.state.fill(&g, out);
+                self.state.free.push(g);
+                return Ok(true);
             }
             if self.state.finished {
-                return Ok(None);
+                return Ok(false);
             }
             let Some(event) = self.linear.next_event() else {
                 self.state.finish()?;
@@ -325,7 +387,63 @@ impl State {
     }
 
     fn skip(&mut self, reason: &str) {
-        *self.stats.skipped.entry(reason.to_owned()).or_insert(0) += 1;
+        match self.stats.skipped.get_mut(reason) {
+            Some(c) => *c += 1,
+            None => {
+                self.stats.skipped.insert(reason.to_owned(), 1);
+            }
+        }
+    }
+
+    fn sync_stats(&mut self) {
+        for (c, &m) in self.stats.messages_per_topic.values_mut().zip(&self.per_topic_member) {
+            *c = self.members[m].messages;
+        }
+    }
+
+    /// Copy an emitted group into the caller's sample.
+    fn fill(&self, g: &Group, out: &mut ArraySample) {
+        out.time_s = g.stamp_ns as f64 * 1e-9;
+        out.stamp_ns = g.stamp_ns;
+        out.readings_mps2.clear();
+        out.readings_mps2.extend_from_slice(&g.readings);
+        out.saturated.clear();
+        out.saturated.extend_from_slice(&g.saturated);
+        out.gyro_truth_b = if self.has_reference {
+            g.reference_gyro
+        } else if g.imu_gyro_count > 0 {
+            Some(g.imu_gyro_sum / f64::from(g.imu_gyro_count))
+        } else {
+            None
+        };
+        out.gyro_saturated = g.gyro_saturated;
+    }
+
+    /// A fresh open group, from the free list where possible.
+    fn new_group(&mut self, stamp_ns: i64) -> Group {
+        match self.free.pop() {
+            Some(mut g) => {
+                g.stamp_ns = stamp_ns;
+                g.readings.fill(0.0);
+                g.saturated.fill(false);
+                g.have.fill(false);
+                g.imu_gyro_sum = Vector3::zeros();
+                g.imu_gyro_count = 0;
+                g.reference_gyro = None;
+                g.gyro_saturated = false;
+                g
+            }
+            None => Group {
+                stamp_ns,
+                readings: vec![0.0; self.n_elements],
+                saturated: vec![false; self.n_elements],
+                have: vec![false; self.members.len()],
+                imu_gyro_sum: Vector3::zeros(),
+                imu_gyro_count: 0,
+                reference_gyro: None,
+                gyro_saturated: false,
+            },
+        }
     }
 
     fn record(&mut self, opcode: u8, data: &[u8]) -> Result<(), ReplayError> {
@@ -335,6 +453,18 @@ impl State {
         }
         // The summary section repeats schemas and channels; nothing new there.
         if self.past_data_end {
+            return Ok(());
+        }
+        // Messages are nearly every record: read the fixed 22-byte header
+        // (channel u16, sequence u32, log and publish time u64) directly. A
+        // shorter body goes to `parse_record`, which reports it.
+        const MESSAGE_HEADER_LEN: usize = 2 + 4 + 8 + 8;
+        if opcode == op::MESSAGE && data.len() >= MESSAGE_HEADER_LEN {
+            let channel_id = u16::from_le_bytes([data[0], data[1]]);
+            match self.channel_member.get(usize::from(channel_id)).copied().flatten() {
+                Some(m) => self.message(m, &data[MESSAGE_HEADER_LEN..])?,
+                None => self.stats.messages_ignored += 1,
+            }
             return Ok(());
         }
         let record = mcap::parse_record(opcode, data)
@@ -366,10 +496,14 @@ impl State {
                         ),
                     ));
                 }
-                self.channel_member.insert(ch.id, m);
+                let id = usize::from(ch.id);
+                if self.channel_member.len() <= id {
+                    self.channel_member.resize(id + 1, None);
+                }
+                self.channel_member[id] = Some(m);
             }
             Record::Message { header, data } => {
-                let Some(&m) = self.channel_member.get(&header.channel_id) else {
+                let Some(m) = self.channel_member.get(usize::from(header.channel_id)).copied().flatten() else {
                     self.stats.messages_ignored += 1;
                     return Ok(());
                 };

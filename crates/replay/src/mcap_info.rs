@@ -203,7 +203,7 @@ fn scan(
     out: &mut McapSummary,
     metadata: &mut Vec<(String, BTreeMap<String, String>)>,
 ) -> Result<(), ReplayError> {
-    let limit = usize::try_from(size).unwrap_or(usize::MAX).max(1024);
+    let limit = crate::mcap_in::record_length_limit(size);
     let mut linear = LinearReader::new_with_options(
         LinearReaderOptions::default().with_validate_chunk_crcs(true).with_record_length_limit(limit),
     );

@@ -79,7 +79,10 @@ fn val_reads_official_reference_mcap() {
     assert!(reader.stats().skipped.is_empty());
     assert_eq!(reader.stats().messages_ignored, N_SAMPLES as u64, "the /accel_array messages");
 
-    let six = GeometryFile::load(&fixture("six_radial_rho0.1.toml")).unwrap();
+    // The fixture names the reference gyro `abins simulate` writes; the
+    // reference file has none, so use the fixture's elements alone.
+    let fixture_six = GeometryFile::load(&fixture("six_radial_rho0.1.toml")).unwrap();
+    let six = GeometryFile::from_geometry(fixture_six.geometry(), Some("/accel_array"), &[], None).unwrap();
     let mut reader = ArrayLogReader::open(&path, &six, ReaderOptions::for_geometry(&six)).unwrap();
     let mut n = 0;
     while let Some(s) = reader.next_sample().unwrap() {
