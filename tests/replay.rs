@@ -1,0 +1,256 @@
+//! End-to-end: `abins simulate` → `abins replay`, and replay of damaged logs.
+
+use abins_replay::ros2::{AccelerometerArray, Header, Imu};
+use abins_replay::{GeometryFile, McapOut};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn abins(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_abins")).args(args).output().expect("run abins")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("abins-replay-e2e-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn fixture(name: &str) -> String {
+    format!("{}/fixtures/geometry/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// Column `name` of a CSV with a header row (empty fields are NaN).
+fn csv_columns(path: &Path, names: &[&str]) -> Vec<Vec<f64>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let idx: Vec<usize> = names.iter().map(|n| header.iter().position(|h| h == n).unwrap()).collect();
+    lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            idx.iter().map(|&i| f[i].parse().unwrap_or(f64::NAN)).collect()
+        })
+        .collect()
+}
+
+/// The paper's six radial accelerometers with only the bounded error ±Δ_A
+/// (SPEC §4) on a tumbling body: every rate component the closed form
+/// returns must lie within the exact worst case of the error model,
+/// `|ω_k| − √(ω_k² − q)` with `q = 3Δ/(2ρ)` (the bound on δ(ω_k²)), wherever
+/// `ω_k² > q`; and the gyro-based chain with an ideal gyro must follow the
+/// truth. This checks simulate and replay together: timestamps, geometry,
+/// signs, frames.
+#[test]
+fn val_simulate_then_replay_stays_within_the_error_model() {
+    let dir = scratch("bounded");
+    let (delta, rho) = (1e-3, 0.1);
+    let q = 3.0 * delta / (2.0 * rho);
+    std::fs::write(dir.join("errors.toml"), format!("bounded_mps2 = {delta}\n")).unwrap();
+    std::fs::write(dir.join("tumble.toml"), "kind = \"tumbling\"\nduration_s = 10.0\n").unwrap();
+    let log = dir.join("log.mcap");
+    let o = abins(&[
+        "simulate",
+        "--scenario",
+        s(&dir.join("tumble.toml")),
+        "--geometry",
+        &fixture("six_radial_rho0.1.toml"),
+        "--rate",
+        "500",
+        "--errors",
+        s(&dir.join("errors.toml")),
+        "--gyro-errors",
+        "ideal",
+        "-o",
+        s(&log),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report = dir.join("report");
+    let o = abins(&[
+        "replay",
+        s(&log),
+        "--sigma",
+        "6e-4",
+        "--quiet",
+        "--report",
+        s(&report),
+        "-o",
+        s(&dir.join("out.mcap")),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+
+    let rows = csv_columns(
+        &report.join("timeseries.csv"),
+        &["wx_accel", "wy_accel", "wz_accel", "wx_truth", "wy_truth", "wz_truth"],
+    );
+    assert_eq!(rows.len(), 5001);
+    let mut checked = 0;
+    for (k, r) in rows.iter().enumerate() {
+        for c in 0..3 {
+            let (est, truth) = (r[c], r[c + 3]);
+            if truth * truth > 2.0 * q {
+                let bound = truth.abs() - (truth * truth - q).sqrt();
+                // 1e-9: rounding of the closed form and of the CSV round trip.
+                assert!((est - truth).abs() <= bound + 1e-9, "sample {k} axis {c}: {est} vs {truth}, bound {bound}");
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 10_000, "only {checked} components checked");
+
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("summary.json")).unwrap()).unwrap();
+    let gyro_att = summary["comparison"]["gyro_vs_truth"]["attitude_deg"]["max"].as_f64().unwrap();
+    let gyro_pos = summary["comparison"]["gyro_vs_truth"]["horizontal_m"]["max"].as_f64().unwrap();
+    // Ideal gyro at 500 Hz on a 300 deg/s tumble: the chain's own error is
+    // ~1e-4 deg (second order, cf. crates/trajectory/tests/strapdown_validation.rs);
+    // what reaches position comes from the bounded accelerometer error.
+    assert!(gyro_att < 1e-2, "gyro chain attitude error {gyro_att} deg");
+    assert!(gyro_pos < 5.0, "gyro chain position error {gyro_pos} m");
+    assert_eq!(summary["samples_read"].as_u64(), Some(5001));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Write a six-radial array log with `n` samples through the library,
+/// letting `edit` change any sample (time in ns, readings).
+fn write_array_log(path: &Path, n: usize, mut edit: impl FnMut(usize, &mut i64, &mut Vec<f64>)) {
+    let geometry = GeometryFile::load(Path::new(&fixture("six_radial_rho0.1.toml"))).unwrap();
+    let mut out = McapOut::create(path).unwrap();
+    let array = out.channel::<AccelerometerArray>("/accel_array").unwrap();
+    let gyro = out.channel::<Imu>("/abins/truth/imu").unwrap();
+    out.geometry(&geometry).unwrap();
+    // A small LCG for reading noise, so the chunks do not compress to
+    // nothing and dominate the file (the corruption test relies on it).
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut noise = move || {
+        state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 1e-3
+    };
+    for k in 0..n {
+        let mut t_ns = k as i64 * 1_000_000;
+        // Spin at 20 rad/s about z: centripetal -ρω² on the x and y sensors.
+        let c = -0.1 * 400.0;
+        let mut readings: Vec<f64> = [c, c, -9.8, c, c, 9.8].iter().map(|x| x + noise()).collect();
+        edit(k, &mut t_ns, &mut readings);
+        let t = t_ns as f64 * 1e-9;
+        let msg = AccelerometerArray { header: Header::at(t, "array"), specific_force: readings, saturated: vec![] };
+        out.write_ns(&array, t_ns as u64, &msg).unwrap();
+        let g = Imu {
+            header: Header::at(t, "array"),
+            angular_velocity: nalgebra::Vector3::new(0.0, 0.0, 20.0),
+            ..Default::default()
+        };
+        out.write_ns(&gyro, t_ns as u64, &g).unwrap();
+    }
+    out.finish().unwrap();
+}
+
+fn replay_fails(log: &Path, dir: &Path, what: &[&str]) {
+    let out = dir.join("out.mcap");
+    let report = dir.join("report");
+    let o = abins(&["replay", s(log), "--quiet", "--lat", "10", "--lon", "20", "-o", s(&out), "--report", s(&report)]);
+    let err = stderr(&o);
+    assert!(!o.status.success(), "replay of {} succeeded", log.display());
+    assert!(err.contains(log.file_name().unwrap().to_str().unwrap()), "error does not name the file: {err}");
+    for w in what {
+        assert!(err.contains(w), "error lacks {w:?}: {err}");
+    }
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!out.exists(), "output MCAP left under its final name");
+    assert!(!report.join("summary.json").exists() && !report.join("timeseries.csv").exists(), "report left behind");
+    for e in std::fs::read_dir(dir).unwrap().chain(std::fs::read_dir(&report).into_iter().flatten()) {
+        let name = e.unwrap().file_name().into_string().unwrap();
+        assert!(!name.contains(".partial"), "temporary file {name} left behind");
+    }
+}
+
+#[test]
+fn regress_truncated_and_corrupt_logs_fail_cleanly() {
+    let dir = scratch("damaged");
+    let log = dir.join("good.mcap");
+    write_array_log(&log, 3000, |_, _, _| {});
+    let bytes = std::fs::read(&log).unwrap();
+    let truncated = dir.join("truncated.mcap");
+    std::fs::write(&truncated, &bytes[..bytes.len() / 2]).unwrap();
+    replay_fails(&truncated, &dir, &[]);
+    let corrupt = dir.join("corrupt.mcap");
+    let mut b = bytes.clone();
+    let mid = b.len() / 3;
+    for x in &mut b[mid..mid + 16] {
+        *x ^= 0x5a;
+    }
+    std::fs::write(&corrupt, &b).unwrap();
+    replay_fails(&corrupt, &dir, &[]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn regress_backwards_time_and_wrong_length_name_topic_and_message() {
+    let dir = scratch("bad-messages");
+    let back = dir.join("backwards.mcap");
+    write_array_log(&back, 100, |k, t, _| {
+        if k == 50 {
+            *t -= 5_000_000;
+        }
+    });
+    replay_fails(&back, &dir, &["/accel_array", "50"]);
+    let short = dir.join("short.mcap");
+    write_array_log(&short, 100, |k, _, r| {
+        if k == 7 {
+            r.pop();
+        }
+    });
+    replay_fails(&short, &dir, &["/accel_array", "7"]);
+    // Geometry that does not match the data: the MIMU4444 IMU topics are absent.
+    let out = dir.join("o.mcap");
+    let o = abins(&[
+        "replay",
+        s(&back),
+        "--geometry",
+        &fixture("mimu4444.toml"),
+        "--quiet",
+        "--lat",
+        "1",
+        "--lon",
+        "2",
+        "-o",
+        s(&out),
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("/imu_array/imu1"), "{}", stderr(&o));
+    assert!(!out.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn regress_nan_readings_and_repeated_stamps_are_skipped_and_counted() {
+    let dir = scratch("skips");
+    let log = dir.join("skips.mcap");
+    write_array_log(&log, 200, |k, t, r| {
+        if k == 10 || k == 11 {
+            r[2] = f64::NAN;
+        }
+        if k == 100 {
+            *t -= 1_000_000; // same stamp as sample 99
+        }
+    });
+    let report = dir.join("report");
+    let o = abins(&["replay", s(&log), "--quiet", "--lat", "10", "--lon", "20", "--report", s(&report)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("summary.json")).unwrap()).unwrap();
+    let skipped = &summary["reader"]["skipped"];
+    assert_eq!(skipped["non_finite_reading"].as_u64(), Some(2), "{summary}");
+    assert!(skipped["repeated_stamp"].as_u64().unwrap_or(0) >= 1, "{summary}");
+    let read = summary["samples_read"].as_u64().unwrap();
+    assert!(read <= 197, "more samples reported ({read}) than could be read");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
