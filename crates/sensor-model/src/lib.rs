@@ -1,6 +1,7 @@
 #![doc = include_str!("../README.md")]
 #![deny(missing_docs)]
 
+pub mod calibration;
 mod channel;
 pub mod error;
 pub mod geometry;
@@ -10,6 +11,10 @@ pub mod measurement;
 pub mod observability;
 pub mod simulator;
 
+pub use calibration::{
+    AccelFit, Calibration, CalibrationConfig, ImuArraySample, StaticDetectorConfig, StaticPose, StaticPoseDetector,
+    TriadCalibration, TriadPoseStats, calibrate, detect_static_poses, fit_accel_triad,
+};
 pub use error::{GeometryError, SensorError};
 pub use geometry::{
     ArrayGeometry, ArrayGeometryBuilder, ImuTriad, SensingElement, Triad, angles_from_axis, axis_from_angles,
