@@ -129,6 +129,9 @@ pub struct Chains {
     gyro_ins: Option<Strapdown>,
     last_time_s: Option<f64>,
     nominal_dt_s: f64,
+    /// The last step, returned by reference: a `Step` is a few hundred
+    /// bytes, and copying it out through `Result` showed in profiles.
+    last: Option<Step>,
 }
 
 impl Chains {
@@ -143,11 +146,11 @@ impl Chains {
         let input = ImuInput::Rates(RateAlgorithm::Quadratic);
         let accel_ins = Strapdown::try_new(initial, earth, input)?;
         let gyro_ins = if with_gyro { Some(Strapdown::try_new(initial, earth, input)?) } else { None };
-        Ok(Chains { solver, accel_ins, gyro_ins, last_time_s: None, nominal_dt_s })
+        Ok(Chains { solver, accel_ins, gyro_ins, last_time_s: None, nominal_dt_s, last: None })
     }
 
     /// One array sample: `readings` in geometry order (m/s²), optional gyro rates (rad/s, array axes).
-    pub fn step(&mut self, time_s: f64, readings: &[f64], gyro_b: Option<Vector3<f64>>) -> anyhow::Result<Step> {
+    pub fn step(&mut self, time_s: f64, readings: &[f64], gyro_b: Option<Vector3<f64>>) -> anyhow::Result<&Step> {
         let dt = self.last_time_s.map_or(self.nominal_dt_s, |t| time_s - t);
         let solution =
             self.solver.step(readings, dt).with_context(|| format!("angular-rate solver at t = {time_s} s"))?;
@@ -163,6 +166,6 @@ impl Chains {
             ),
             _ => None,
         };
-        Ok(Step { solution, accel, gyro })
+        Ok(self.last.insert(Step { solution, accel, gyro }))
     }
 }

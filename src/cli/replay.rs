@@ -10,7 +10,8 @@ use crate::report::{Comparison, ReportWriter, Row};
 use abins_navigation::NavState;
 use abins_replay::ros2::{Header, NavSatFix, QuaternionStamped, TwistStamped, Vector3Stamped};
 use abins_replay::{
-    ArrayLogReader, ChannelId, CsvArrayReader, GeometryFile, McapOut, ReaderOptions, ReplayStats, mcap_info,
+    ArrayLogReader, ArraySample, ChannelId, CsvArrayReader, GeometryFile, McapOut, ReaderOptions, ReplayStats,
+    mcap_info,
 };
 use abins_trajectory::Trajectory;
 use anyhow::{Context, bail};
@@ -75,6 +76,10 @@ struct Sample {
     gyro_saturated: bool,
 }
 
+/// Samples between progress-bar updates: an update per sample costs more
+/// than a solver step even when the bar is hidden.
+const PROGRESS_EVERY: u64 = 1024;
+
 // One per run: the size difference does not matter.
 #[allow(clippy::large_enum_variant)]
 enum Input {
@@ -84,20 +89,49 @@ enum Input {
 
 impl Input {
     fn next(&mut self) -> anyhow::Result<Option<Sample>> {
-        Ok(match self {
-            Input::Mcap(r) => r.next_sample()?.map(|s| Sample {
-                time_s: s.time_s,
-                readings: s.readings_mps2,
-                gyro_b: s.gyro_truth_b,
-                gyro_saturated: s.gyro_saturated,
+        let mut s = Sample { time_s: 0.0, readings: Vec::new(), gyro_b: None, gyro_saturated: false };
+        Ok(self.next_into(&mut s, &mut None)?.then_some(s))
+    }
+
+    /// The next sample into `s` (its buffer reused); `false` at the end.
+    /// `buf` keeps the MCAP reader's sample between calls.
+    fn next_into(&mut self, s: &mut Sample, buf: &mut Option<ArraySample>) -> anyhow::Result<bool> {
+        match self {
+            Input::Mcap(r) => {
+                let a = buf.get_or_insert_with(|| ArraySample {
+                    time_s: 0.0,
+                    stamp_ns: 0,
+                    readings_mps2: Vec::new(),
+                    saturated: Vec::new(),
+                    gyro_truth_b: None,
+                    gyro_saturated: false,
+                });
+                // Hand the previous readings buffer to the reader and take
+                // it back filled (at the end `a` is unchanged: `s` is too).
+                std::mem::swap(&mut a.readings_mps2, &mut s.readings);
+                let more = r.next_sample_into(a)?;
+                std::mem::swap(&mut a.readings_mps2, &mut s.readings);
+                if !more {
+                    return Ok(false);
+                }
+                s.time_s = a.time_s;
+                s.gyro_b = a.gyro_truth_b;
+                s.gyro_saturated = a.gyro_saturated;
+                Ok(true)
+            }
+            Input::Csv(r) => Ok(match r.next_row()? {
+                Some(row) => {
+                    *s = Sample {
+                        time_s: row.time_s,
+                        readings: row.readings_mps2,
+                        gyro_b: row.gyro_b,
+                        gyro_saturated: false,
+                    };
+                    true
+                }
+                None => false,
             }),
-            Input::Csv(r) => r.next_row()?.map(|s| Sample {
-                time_s: s.time_s,
-                readings: s.readings_mps2,
-                gyro_b: s.gyro_b,
-                gyro_saturated: false,
-            }),
-        })
+        }
     }
     fn stats(&self) -> Option<ReplayStats> {
         match self {
@@ -239,9 +273,12 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
     let (mut accel_vs_gyro, mut accel_vs_truth, mut gyro_vs_truth) =
         (ChainErrors::default(), ChainErrors::default(), ChainErrors::default());
     let (mut samples_read, mut gyro_saturated_samples) = (0u64, 0u64);
-    let (first_time_s, mut last_time_s) = (first.time_s, first.time_s);
-    let mut sample = Some(first);
-    while let Some(s) = sample {
+    let first_time_s = first.time_s;
+    // Set by the first pass of the loop below, which always runs.
+    let mut last_time_s;
+    let mut s = first;
+    let mut reader_buf = None;
+    loop {
         samples_read += 1;
         let step = chains.step(s.time_s, &s.readings, s.gyro_b)?;
         let t = s.time_s;
@@ -287,9 +324,14 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
                 truth: truth_nav,
             })?;
         }
-        progress.inc(1);
-        sample = input.next()?;
+        if samples_read % PROGRESS_EVERY == 0 {
+            progress.set_position(samples_read);
+        }
+        if !input.next_into(&mut s, &mut reader_buf)? {
+            break;
+        }
     }
+    progress.set_position(samples_read);
     progress.finish_and_clear();
     let has_gyro = accel_vs_gyro.attitude_deg.count > 0;
     let summary = Summary {

@@ -27,6 +27,7 @@ fn err(offset: usize, message: impl Into<String>) -> ReplayError {
 
 impl<'a> CdrReader<'a> {
     /// Check the encapsulation header and position the reader on the first field.
+    #[inline]
     pub fn new(data: &'a [u8]) -> Result<Self, ReplayError> {
         if data.len() < 4 {
             return Err(err(0, format!("{} bytes, shorter than the 4-byte encapsulation header", data.len())));
@@ -53,22 +54,36 @@ impl<'a> CdrReader<'a> {
         self.pos + 4
     }
 
+    #[inline]
     fn align(&mut self, size: usize) -> Result<(), ReplayError> {
         let pad = (size - self.pos % size) % size;
         if pad > self.remaining() {
-            return Err(err(self.offset(), "truncated (in alignment padding)"));
+            return Err(self.truncated_in_padding());
         }
         self.pos += pad;
         Ok(())
     }
 
+    // The error paths are out of line so that the checks inline cheaply.
+    #[cold]
+    #[inline(never)]
+    fn truncated_in_padding(&self) -> ReplayError {
+        err(self.offset(), "truncated (in alignment padding)")
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn truncated(&self, what: &str, n: usize) -> ReplayError {
+        err(self.offset(), format!("truncated: {what} needs {n} bytes, {} left", self.remaining()))
+    }
+
+    #[inline]
     fn take<const N: usize>(&mut self, what: &str) -> Result<[u8; N], ReplayError> {
         self.align(N)?;
-        if self.remaining() < N {
-            return Err(err(self.offset(), format!("truncated: {what} needs {N} bytes, {} left", self.remaining())));
-        }
-        let mut b = [0u8; N];
-        b.copy_from_slice(&self.body[self.pos..self.pos + N]);
+        let Some(bytes) = self.body.get(self.pos..self.pos + N) else {
+            return Err(self.truncated(what, N));
+        };
+        let b: [u8; N] = bytes.try_into().expect("slice of N bytes");
         self.pos += N;
         Ok(b)
     }
@@ -100,18 +115,21 @@ impl<'a> CdrReader<'a> {
     }
 
     /// `int32`.
+    #[inline]
     pub fn read_i32(&mut self) -> Result<i32, ReplayError> {
         let b = self.take::<4>("int32")?;
         Ok(if self.little_endian { i32::from_le_bytes(b) } else { i32::from_be_bytes(b) })
     }
 
     /// `uint32`.
+    #[inline]
     pub fn read_u32(&mut self) -> Result<u32, ReplayError> {
         let b = self.take::<4>("uint32")?;
         Ok(if self.little_endian { u32::from_le_bytes(b) } else { u32::from_be_bytes(b) })
     }
 
     /// `float64`.
+    #[inline]
     pub fn read_f64(&mut self) -> Result<f64, ReplayError> {
         let b = self.take::<8>("float64")?;
         Ok(if self.little_endian { f64::from_le_bytes(b) } else { f64::from_be_bytes(b) })
@@ -120,14 +138,48 @@ impl<'a> CdrReader<'a> {
     /// A fixed-size `float64[N]` array (no length prefix).
     pub fn read_f64_array<const N: usize>(&mut self) -> Result<[f64; N], ReplayError> {
         let mut out = [0.0; N];
-        for v in &mut out {
-            *v = self.read_f64()?;
+        // One alignment and one bounds check for the whole array: after the
+        // first element the rest are aligned already. A short buffer falls
+        // back to element-wise reads, which name the element that is cut.
+        self.align(8)?;
+        if self.remaining() < 8 * N {
+            for v in &mut out {
+                *v = self.read_f64()?;
+            }
+            return Ok(out);
         }
+        let bytes = &self.body[self.pos..self.pos + 8 * N];
+        for (v, b) in out.iter_mut().zip(bytes.chunks_exact(8)) {
+            let b: [u8; 8] = b.try_into().expect("chunks of 8");
+            *v = if self.little_endian { f64::from_le_bytes(b) } else { f64::from_be_bytes(b) };
+        }
+        self.pos += 8 * N;
         Ok(out)
+    }
+
+    /// `n` consecutive `float64` fields (a message's fixed-size tail, say),
+    /// aligned and bounds-checked once; pick the ones needed with
+    /// [`F64Run::get`]. A short buffer fails with the error reading the
+    /// fields one by one gives (naming the first field that is cut).
+    #[inline]
+    pub fn read_f64_run(&mut self, n: usize) -> Result<F64Run<'a>, ReplayError> {
+        self.align(8)?;
+        if self.remaining() < 8 * n {
+            for _ in 0..n {
+                self.read_f64()?;
+            }
+            // Not reached: n aligned float64 need 8 n bytes.
+            return Err(self.truncated("float64", 8));
+        }
+        let body: &'a [u8] = self.body;
+        let bytes = &body[self.pos..self.pos + 8 * n];
+        self.pos += 8 * n;
+        Ok(F64Run { bytes, little_endian: self.little_endian })
     }
 
     /// A sequence length, checked so that `len * element_size` bytes can
     /// still follow (the check that keeps allocations bounded by the input).
+    #[inline]
     pub fn read_sequence_len(&mut self, element_size: usize) -> Result<usize, ReplayError> {
         let offset = self.offset();
         let len = self.read_u32()? as usize;
@@ -144,26 +196,48 @@ impl<'a> CdrReader<'a> {
 
     /// `string`: uint32 length including the terminating NUL, the bytes, NUL.
     pub fn read_string(&mut self) -> Result<String, ReplayError> {
+        self.read_str().map(str::to_owned)
+    }
+
+    /// [`Self::read_string`] without allocating: the text borrows the message.
+    #[inline]
+    pub fn read_str(&mut self) -> Result<&'a str, ReplayError> {
         let offset = self.offset();
         let len = self.read_sequence_len(1)?;
         if len == 0 {
             // Some writers emit a zero length for an empty string.
-            return Ok(String::new());
+            return Ok("");
         }
-        let bytes = &self.body[self.pos..self.pos + len];
+        let body: &'a [u8] = self.body;
+        let bytes = &body[self.pos..self.pos + len];
         self.pos += len;
         let (last, text) = bytes.split_last().expect("len > 0");
         if *last != 0 {
             return Err(err(offset, "string is not NUL-terminated"));
         }
-        String::from_utf8(text.to_vec()).map_err(|_| err(offset, "string is not UTF-8"))
+        std::str::from_utf8(text).map_err(|_| err(offset, "string is not UTF-8"))
     }
 
     /// `float64[]` into `out` (cleared first; its capacity is reused).
+    #[inline]
     pub fn read_f64_seq(&mut self, out: &mut Vec<f64>) -> Result<(), ReplayError> {
         let len = self.read_sequence_len(8)?;
         out.clear();
         out.reserve(len);
+        if len > 0 {
+            // Aligned once; then the elements are contiguous.
+            self.align(8)?;
+            if self.remaining() >= 8 * len {
+                let bytes = &self.body[self.pos..self.pos + 8 * len];
+                let le = self.little_endian;
+                out.extend(bytes.chunks_exact(8).map(|b| {
+                    let b: [u8; 8] = b.try_into().expect("chunks of 8");
+                    if le { f64::from_le_bytes(b) } else { f64::from_be_bytes(b) }
+                }));
+                self.pos += 8 * len;
+                return Ok(());
+            }
+        }
         for _ in 0..len {
             out.push(self.read_f64()?);
         }
@@ -171,14 +245,49 @@ impl<'a> CdrReader<'a> {
     }
 
     /// `bool[]` into `out` (cleared first).
+    #[inline]
     pub fn read_bool_seq(&mut self, out: &mut Vec<bool>) -> Result<(), ReplayError> {
         let len = self.read_sequence_len(1)?;
         out.clear();
         out.reserve(len);
+        // The length check above guarantees the bytes; a byte other than 0
+        // or 1 falls through to the element-wise loop, which reports it.
+        let bytes = &self.body[self.pos..self.pos + len];
+        if bytes.iter().all(|b| *b <= 1) {
+            out.extend(bytes.iter().map(|b| *b == 1));
+            self.pos += len;
+            return Ok(());
+        }
         for _ in 0..len {
             out.push(self.read_bool()?);
         }
         Ok(())
+    }
+}
+
+/// A run of `float64` fields read by [`CdrReader::read_f64_run`].
+#[derive(Debug, Clone, Copy)]
+pub struct F64Run<'a> {
+    bytes: &'a [u8],
+    little_endian: bool,
+}
+
+impl F64Run<'_> {
+    /// Number of fields.
+    pub fn len(&self) -> usize {
+        self.bytes.len() / 8
+    }
+
+    /// No fields.
+    pub fn is_empty(&self) -> bool {
+        self.bytes.is_empty()
+    }
+
+    /// Field `i`; panics if `i >= self.len()`.
+    #[inline]
+    pub fn get(&self, i: usize) -> f64 {
+        let b: [u8; 8] = self.bytes[8 * i..8 * i + 8].try_into().expect("8 bytes");
+        if self.little_endian { f64::from_le_bytes(b) } else { f64::from_be_bytes(b) }
     }
 }
 
@@ -323,6 +432,43 @@ mod tests {
     }
 
     #[test]
+    fn regress_f64_runs_fail_like_single_reads() {
+        let mut w = CdrWriter::new();
+        w.write_u8(1);
+        w.write_f64_array(&[0.5, -1.5, 2.5, 1e300]);
+        let b = w.into_bytes();
+        let mut r = CdrReader::new(&b).unwrap();
+        r.read_u8().unwrap();
+        let run = r.read_f64_run(4).unwrap();
+        assert_eq!(run.len(), 4);
+        assert_eq!((0..4).map(|i| run.get(i)).collect::<Vec<_>>(), vec![0.5, -1.5, 2.5, 1e300]);
+        assert_eq!(r.remaining(), 0);
+        for n in 0..b.len() {
+            let singles = || -> Result<(), ReplayError> {
+                let mut r = CdrReader::new(&b[..n])?;
+                r.read_u8()?;
+                for _ in 0..4 {
+                    r.read_f64()?;
+                }
+                Ok(())
+            };
+            let e = singles().unwrap_err().to_string();
+            let run = || -> Result<(), ReplayError> {
+                let mut r = CdrReader::new(&b[..n])?;
+                r.read_u8()?;
+                r.read_f64_run(4).map(|_| ())
+            };
+            assert_eq!(run().unwrap_err().to_string(), e, "{n}");
+            let array = || -> Result<(), ReplayError> {
+                let mut r = CdrReader::new(&b[..n])?;
+                r.read_u8()?;
+                r.read_f64_array::<4>().map(|_| ())
+            };
+            assert_eq!(array().unwrap_err().to_string(), e, "{n}");
+        }
+    }
+
+    #[test]
     fn regress_big_endian_is_read() {
         let mut b = vec![0, 0, 0, 0];
         b.extend_from_slice(&7i32.to_be_bytes());
@@ -331,6 +477,24 @@ mod tests {
         let mut r = CdrReader::new(&b).unwrap();
         assert_eq!(r.read_i32().unwrap(), 7);
         assert_eq!(r.read_f64().unwrap(), 2.25);
+        // The bulk paths swap too.
+        let mut b = vec![0, 0, 0, 0];
+        b.extend_from_slice(&2u32.to_be_bytes());
+        b.extend_from_slice(&[0; 4]);
+        b.extend_from_slice(&2.25f64.to_be_bytes());
+        b.extend_from_slice(&(-0.5f64).to_be_bytes());
+        let mut v = Vec::new();
+        CdrReader::new(&b).unwrap().read_f64_seq(&mut v).unwrap();
+        assert_eq!(v, vec![2.25, -0.5]);
+        let mut r = CdrReader::new(&b[..4]).unwrap();
+        assert!(r.read_f64_run(1).is_err());
+        let mut r = CdrReader::new(&b).unwrap();
+        r.read_u32().unwrap();
+        let run = r.read_f64_run(2).unwrap();
+        assert_eq!((run.get(0), run.get(1)), (2.25, -0.5));
+        let mut r = CdrReader::new(&b).unwrap();
+        r.read_u32().unwrap();
+        assert_eq!(r.read_f64_array::<2>().unwrap(), [2.25, -0.5]);
     }
 
     #[test]

@@ -174,11 +174,14 @@ struct State {
     per_topic_member: Vec<usize>,
     has_reference: bool,
     schemas: HashMap<u16, (String, String)>,
-    groups: VecDeque<Group>,
+    // Groups are boxed so that the queues move pointers, not whole groups.
+    groups: VecDeque<Box<Group>>,
     /// Complete groups waiting to be returned.
-    ready: VecDeque<Group>,
-    /// Closed groups whose buffers are reused for new ones.
-    free: Vec<Group>,
+    ready: VecDeque<Box<Group>>,
+    /// Closed groups whose buffers are reused for new ones (kept boxed: they
+    /// move between this list and the queues without being re-allocated).
+    #[allow(clippy::vec_box)]
+    free: Vec<Box<Group>>,
     /// Decode buffers of the array message (reused).
     scratch_force: Vec<f64>,
     scratch_saturated: Vec<bool>,
@@ -196,7 +199,7 @@ impl std::fmt::Debug for ArrayLogReader {
 }
 
 /// Largest read handed to the linear reader at once.
-const READ_STEP: usize = 1 << 20;
+const READ_STEP: usize = 1 << 18;
 
 impl ArrayLogReader {
     /// Open `path` and read the topics `geometry` names.
@@ -420,7 +423,7 @@ impl State {
     }
 
     /// A fresh open group, from the free list where possible.
-    fn new_group(&mut self, stamp_ns: i64) -> Group {
+    fn new_group(&mut self, stamp_ns: i64) -> Box<Group> {
         match self.free.pop() {
             Some(mut g) => {
                 g.stamp_ns = stamp_ns;
@@ -433,7 +436,7 @@ impl State {
                 g.gyro_saturated = false;
                 g
             }
-            None => Group {
+            None => Box::new(Group {
                 stamp_ns,
                 readings: vec![0.0; self.n_elements],
                 saturated: vec![false; self.n_elements],
@@ -442,7 +445,7 @@ impl State {
                 imu_gyro_count: 0,
                 reference_gyro: None,
                 gyro_saturated: false,
-            },
+            }),
         }
     }
 
@@ -518,39 +521,46 @@ impl State {
         let index = self.members[m].messages;
         self.members[m].messages += 1;
         self.stats.messages_read += 1;
-        if let Some(c) = self.stats.messages_per_topic.get_mut(&self.members[m].topic) {
-            *c += 1;
-        }
         let kind = self.members[m].kind;
-        // Decode into what this member contributes.
-        let (stamp_ns, values, flags, gyro): (i64, Vec<f64>, Vec<bool>, Option<Vector3<f64>>) = match kind {
+        // Decode into what this member contributes: three accelerations and
+        // a gyro for IMU messages, the array's readings into the scratch
+        // buffers (so that errors come first, before any grouping state).
+        let mut accel = [0.0; 3];
+        let (stamp_ns, gyro) = match kind {
             Kind::Imu { .. } | Kind::Gyro => {
-                let imu = Imu::decode(data).map_err(|e| self.msg_err(m, index, e.to_string()))?;
-                let f = imu.linear_acceleration;
-                (imu.header.stamp.as_nanos(), vec![f.x, f.y, f.z], Vec::new(), Some(imu.angular_velocity))
+                let imu = Imu::decode_motion(data).map_err(|e| self.msg_err(m, index, e.to_string()))?;
+                accel = imu.linear_acceleration.into();
+                (imu.stamp.as_nanos(), Some(imu.angular_velocity))
             }
             Kind::Array { count } => {
-                let a = AccelerometerArray::decode(data).map_err(|e| self.msg_err(m, index, e.to_string()))?;
-                if a.specific_force.len() != count {
+                let stamp =
+                    AccelerometerArray::decode_readings(data, &mut self.scratch_force, &mut self.scratch_saturated)
+                        .map_err(|e| self.msg_err(m, index, e.to_string()))?;
+                if self.scratch_force.len() != count {
                     return Err(self.msg_err(
                         m,
                         index,
                         format!(
                             "specific_force has {} entries, the geometry has {count} elements",
-                            a.specific_force.len()
+                            self.scratch_force.len()
                         ),
                     ));
                 }
-                if !(a.saturated.is_empty() || a.saturated.len() == count) {
+                if !(self.scratch_saturated.is_empty() || self.scratch_saturated.len() == count) {
                     return Err(self.msg_err(
                         m,
                         index,
-                        format!("saturated has {} entries, expected 0 or {count}", a.saturated.len()),
+                        format!("saturated has {} entries, expected 0 or {count}", self.scratch_saturated.len()),
                     ));
                 }
-                (a.header.stamp.as_nanos(), a.specific_force, a.saturated, None)
+                (stamp.as_nanos(), None)
             }
         };
+        let values: &[f64] = match kind {
+            Kind::Array { .. } => &self.scratch_force,
+            _ => &accel,
+        };
+        let values_finite = values.iter().all(|v| v.is_finite());
         if let Some(last) = self.members[m].last_stamp_ns {
             if stamp_ns == last {
                 self.skip(SKIP_REPEATED_STAMP);
@@ -572,9 +582,7 @@ impl State {
         // Only the values this member feeds are checked: a NaN gyro on an
         // element array's IMU-less log would otherwise drop good readings.
         let gyro_used = matches!(kind, Kind::Gyro | Kind::Imu { .. });
-        if !values.iter().all(|v| v.is_finite())
-            || (gyro_used && !gyro.is_some_and(|g| g.iter().all(|v| v.is_finite())))
-        {
+        if !values_finite || (gyro_used && !gyro.is_some_and(|g| g.iter().all(|v| v.is_finite()))) {
             self.skip(SKIP_NON_FINITE);
             return Ok(());
         }
@@ -587,19 +595,13 @@ impl State {
                     return Ok(());
                 }
                 let at = self.groups.iter().position(|g| g.stamp_ns > stamp_ns).unwrap_or(self.groups.len());
-                self.groups.insert(
-                    at,
-                    Group {
-                        stamp_ns,
-                        readings: vec![0.0; self.n_elements],
-                        saturated: vec![false; self.n_elements],
-                        have: vec![false; self.members.len()],
-                        imu_gyro_sum: Vector3::zeros(),
-                        imu_gyro_count: 0,
-                        reference_gyro: None,
-                        gyro_saturated: false,
-                    },
-                );
+                let group = self.new_group(stamp_ns);
+                // In-order logs append; `insert` is the general case.
+                if at == self.groups.len() {
+                    self.groups.push_back(group);
+                } else {
+                    self.groups.insert(at, group);
+                }
                 at
             }
         };
@@ -614,15 +616,15 @@ impl State {
             |w: &Vector3<f64>| range.is_some_and(|r| w.iter().any(|x| x.abs() >= GYRO_SATURATION_FRACTION * r));
         match kind {
             Kind::Array { .. } => {
-                group.readings[..values.len()].copy_from_slice(&values);
-                if !flags.is_empty() {
-                    group.saturated[..flags.len()].copy_from_slice(&flags);
+                group.readings[..self.scratch_force.len()].copy_from_slice(&self.scratch_force);
+                if !self.scratch_saturated.is_empty() {
+                    group.saturated[..self.scratch_saturated.len()].copy_from_slice(&self.scratch_saturated);
                 }
             }
             Kind::Imu { first_element, array_from_sensor } => {
                 // Element j of a triad senses along sensor axis j, so its
                 // reading is the sensor-frame component (no rotation).
-                group.readings[first_element..first_element + 3].copy_from_slice(&values);
+                group.readings[first_element..first_element + 3].copy_from_slice(&accel);
                 let w = gyro.unwrap_or_default();
                 group.gyro_saturated |= saturated(&w);
                 group.imu_gyro_sum += array_from_sensor * w;
@@ -655,24 +657,10 @@ impl State {
             self.last_closed_ns = Some(g.stamp_ns);
             if !self.accel_complete(&g) {
                 self.skip(SKIP_INCOMPLETE_GROUP);
+                self.free.push(g);
                 continue;
             }
-            let has_reference = self.members.iter().any(|m| m.kind == Kind::Gyro);
-            let gyro_truth_b = if has_reference {
-                g.reference_gyro
-            } else if g.imu_gyro_count > 0 {
-                Some(g.imu_gyro_sum / f64::from(g.imu_gyro_count))
-            } else {
-                None
-            };
-            self.ready.push_back(ArraySample {
-                time_s: g.stamp_ns as f64 * 1e-9,
-                stamp_ns: g.stamp_ns,
-                readings_mps2: g.readings,
-                saturated: g.saturated,
-                gyro_truth_b,
-                gyro_saturated: g.gyro_saturated,
-            });
+            self.ready.push_back(g);
         }
     }
 
@@ -802,6 +790,45 @@ mod tests {
         assert_eq!(info.geometry.unwrap().geometry(), &ArrayGeometry::mimu4444().unwrap());
         let rate = info.topics[0].mean_rate_hz.unwrap();
         assert!((rate - 100.0).abs() < 0.1, "{rate}");
+    }
+
+    #[test]
+    fn regress_next_sample_into_matches_next_sample() {
+        let d = dir("into");
+        let p = d.join("imus.mcap");
+        write_imus(&p, 25, |k, imu, m| {
+            if k == 7 && imu == 4 {
+                m.linear_acceleration.x = f64::INFINITY; // one group dropped
+            }
+            true
+        });
+        let g = mimu();
+        let (owned, stats) = read_all(&p, &g);
+        let owned = owned.unwrap();
+        assert_eq!(owned.len(), 24);
+        let mut r = ArrayLogReader::open(&p, &g, ReaderOptions::for_geometry(&g)).unwrap();
+        // Start from a sample with stale, wrongly sized buffers.
+        let mut s = ArraySample {
+            time_s: -1.0,
+            stamp_ns: -1,
+            readings_mps2: vec![7.0; 40],
+            saturated: vec![true; 3],
+            gyro_truth_b: None,
+            gyro_saturated: true,
+        };
+        let mut k = 0;
+        while r.next_sample_into(&mut s).unwrap() {
+            assert_eq!(s, owned[k], "sample {k}");
+            // Per-topic counts are current while reading, not only at the end.
+            let per_topic: u64 = r.stats().messages_per_topic.values().sum();
+            assert_eq!(per_topic, r.stats().messages_read);
+            k += 1;
+        }
+        assert_eq!(k, owned.len());
+        assert_eq!(s, owned[k - 1], "the end leaves the sample unchanged");
+        assert!(!r.next_sample_into(&mut s).unwrap());
+        assert_eq!(r.stats(), &stats);
+        assert!(stats.messages_per_topic.values().all(|&c| c == 25), "{:?}", stats.messages_per_topic);
     }
 
     #[test]

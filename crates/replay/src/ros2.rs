@@ -112,6 +112,7 @@ impl Time {
         w.write_u32(self.nanosec);
     }
 
+    #[inline]
     fn read(r: &mut CdrReader<'_>) -> Result<Self, ReplayError> {
         let offset = r.offset();
         let t = Time { sec: r.read_i32()?, nanosec: r.read_u32()? };
@@ -240,6 +241,41 @@ impl RosMessage for Imu {
     }
 }
 
+/// The fields of a `sensor_msgs/msg/Imu` that the array reader uses; see
+/// [`Imu::decode_motion`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImuMotion {
+    /// `header.stamp`.
+    pub stamp: Time,
+    /// Angular rate in the sensor frame, rad/s.
+    pub angular_velocity: Vector3<f64>,
+    /// Specific force in the sensor frame, m/s².
+    pub linear_acceleration: Vector3<f64>,
+}
+
+impl Imu {
+    /// Decode only the stamp and the two vectors, without allocating the
+    /// frame id or materialising the orientation and covariances. The
+    /// skipped fields are still bounds-checked (and the frame id still
+    /// checked for NUL and UTF-8), so this fails exactly where
+    /// [`RosMessage::decode`] fails, with the same error.
+    pub fn decode_motion(data: &[u8]) -> Result<ImuMotion, ReplayError> {
+        let mut r = CdrReader::new(data)?;
+        let stamp = Time::read(&mut r)?;
+        r.read_str()?;
+        // After the header every field is float64: orientation (4),
+        // covariance (9), angular velocity (3), covariance (9), linear
+        // acceleration (3), covariance (9). One contiguous block, read with
+        // one bounds check (a short message fails at the same element).
+        let v = r.read_f64_run(37)?;
+        Ok(ImuMotion {
+            stamp,
+            angular_velocity: Vector3::new(v.get(13), v.get(14), v.get(15)),
+            linear_acceleration: Vector3::new(v.get(25), v.get(26), v.get(27)),
+        })
+    }
+}
+
 /// `abins_msgs/msg/AccelerometerArray`: one reading per single-axis sensing
 /// element, in the order of the geometry file.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -277,6 +313,24 @@ impl RosMessage for AccelerometerArray {
         let mut saturated = Vec::new();
         r.read_bool_seq(&mut saturated)?;
         Ok(AccelerometerArray { header, specific_force, saturated })
+    }
+}
+
+impl AccelerometerArray {
+    /// Decode into caller-owned buffers (cleared first, capacity reused),
+    /// returning `header.stamp`; the frame id is checked but not kept. Fails
+    /// exactly where [`RosMessage::decode`] fails, with the same error.
+    pub fn decode_readings(
+        data: &[u8],
+        specific_force: &mut Vec<f64>,
+        saturated: &mut Vec<bool>,
+    ) -> Result<Time, ReplayError> {
+        let mut r = CdrReader::new(data)?;
+        let stamp = Time::read(&mut r)?;
+        r.read_str()?;
+        r.read_f64_seq(specific_force)?;
+        r.read_bool_seq(saturated)?;
+        Ok(stamp)
     }
 }
 
@@ -520,6 +574,88 @@ mod tests {
         for n in 0..b.len() {
             assert!(Imu::decode(&b[..n]).is_err(), "{n}");
         }
+    }
+
+    /// Big-endian copy of an encoded message (header `00 00`, every
+    /// multi-byte field byte-swapped in place; alignment is unchanged).
+    fn to_big_endian(le: &[u8], fields: &[(usize, usize)]) -> Vec<u8> {
+        let mut b = le.to_vec();
+        b[1] = 0;
+        for &(at, size) in fields {
+            b[at..at + size].reverse();
+        }
+        b
+    }
+
+    #[test]
+    fn regress_decode_motion_matches_full_decode() {
+        let msg = Imu {
+            header: Header { stamp: Time { sec: 12, nanosec: 345 }, frame_id: "gyro_frame".into() },
+            orientation: Quaternion::new(0.5, 0.5, -0.5, 0.5),
+            orientation_covariance: [f64::NAN; 9],
+            angular_velocity: Vector3::new(0.5, -1.0, 2.0),
+            angular_velocity_covariance: [1.0; 9],
+            linear_acceleration: Vector3::new(0.1, 0.2, 9.80665),
+            linear_acceleration_covariance: [2.0; 9],
+        };
+        let b = msg.encode();
+        let m = Imu::decode_motion(&b).unwrap();
+        assert_eq!(m.stamp, msg.header.stamp);
+        assert_eq!(m.angular_velocity, msg.angular_velocity);
+        assert_eq!(m.linear_acceleration, msg.linear_acceleration);
+        // Every truncation fails with the full decoder's error.
+        for n in 0..b.len() {
+            let full = Imu::decode(&b[..n]).unwrap_err().to_string();
+            assert_eq!(Imu::decode_motion(&b[..n]).unwrap_err().to_string(), full, "{n}");
+        }
+        // A frame id that is not UTF-8 or not NUL-terminated is still an error.
+        for (at, byte) in [(16, 0xff), (16 + 10, b'x')] {
+            let mut bad = b.clone();
+            bad[at] = byte;
+            let full = Imu::decode(&bad).unwrap_err().to_string();
+            assert_eq!(Imu::decode_motion(&bad).unwrap_err().to_string(), full);
+        }
+        // Big endian: swap the stamp, the string length and the 37 float64s
+        // that end the message.
+        let first_f64 = b.len() - 37 * 8;
+        let mut fields = vec![(4, 4), (8, 4), (12, 4)];
+        fields.extend((0..37).map(|k| (first_f64 + 8 * k, 8)));
+        let be = to_big_endian(&b, &fields);
+        assert_eq!(Imu::decode(&be).unwrap().angular_velocity, msg.angular_velocity);
+        let m = Imu::decode_motion(&be).unwrap();
+        assert_eq!(
+            (m.stamp, m.angular_velocity, m.linear_acceleration),
+            (msg.header.stamp, msg.angular_velocity, msg.linear_acceleration)
+        );
+    }
+
+    #[test]
+    fn regress_decode_readings_matches_full_decode() {
+        let a = AccelerometerArray {
+            header: Header::at(3.5, "array"),
+            specific_force: vec![1.0, -2.0, 9.8, 0.0, 5.5, -7.25],
+            saturated: vec![false, true, false, false, true, false],
+        };
+        let b = a.encode();
+        // Buffers with stale contents are cleared and reused.
+        let (mut f, mut s) = (vec![42.0; 9], vec![true; 2]);
+        let stamp = AccelerometerArray::decode_readings(&b, &mut f, &mut s).unwrap();
+        assert_eq!((stamp, &f, &s), (a.header.stamp, &a.specific_force, &a.saturated));
+        for n in 0..b.len() {
+            let full = AccelerometerArray::decode(&b[..n]).unwrap_err().to_string();
+            let fast = AccelerometerArray::decode_readings(&b[..n], &mut f, &mut s).unwrap_err().to_string();
+            assert_eq!(fast, full, "{n}");
+        }
+        // A bool byte other than 0 or 1 names its offset, as before.
+        let mut bad = b.clone();
+        *bad.last_mut().unwrap() = 2;
+        let full = AccelerometerArray::decode(&bad).unwrap_err().to_string();
+        assert_eq!(AccelerometerArray::decode_readings(&bad, &mut f, &mut s).unwrap_err().to_string(), full);
+        assert!(full.contains("bool byte is 2"), "{full}");
+        // Empty sequences.
+        let e = AccelerometerArray { header: Header::at(0.0, ""), specific_force: vec![], saturated: vec![] };
+        AccelerometerArray::decode_readings(&e.encode(), &mut f, &mut s).unwrap();
+        assert!(f.is_empty() && s.is_empty());
     }
 
     #[test]
