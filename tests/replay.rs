@@ -231,6 +231,26 @@ fn regress_backwards_time_and_wrong_length_name_topic_and_message() {
 }
 
 #[test]
+fn regress_gaps_are_counted_and_warned() {
+    let dir = scratch("gaps");
+    let log = dir.join("gap.mcap");
+    write_array_log(&log, 300, |k, t, _| {
+        if k >= 150 {
+            *t += 500_000_000; // 0.5 s missing after sample 149
+        }
+    });
+    let report = dir.join("report");
+    let o = abins(&["replay", s(&log), "--quiet", "--lat", "10", "--lon", "20", "--report", s(&report)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("gap"), "{}", stderr(&o));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["gaps"]["count"].as_u64(), Some(1), "{summary}");
+    assert!((summary["gaps"]["longest_s"].as_f64().unwrap() - 0.501).abs() < 1e-9);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn regress_nan_readings_and_repeated_stamps_are_skipped_and_counted() {
     let dir = scratch("skips");
     let log = dir.join("skips.mcap");

@@ -64,8 +64,26 @@ pub struct Summary {
     reader: Option<ReplayStats>,
     /// Samples whose gyro truth was saturated (kept out of the rate statistics).
     gyro_saturated_samples: u64,
+    /// Intervals longer than [`GAP_FACTOR`] times the shortest seen: the
+    /// chains integrate across them by interpolation, so results after a gap
+    /// are degraded (a warning is printed too).
+    gaps: Gaps,
     truth: Option<String>,
     comparison: Comparison,
+}
+
+/// An interval this many times the shortest one counts as a gap.
+const GAP_FACTOR: f64 = 5.0;
+
+/// Time gaps in the log.
+#[derive(Debug, Default, Serialize)]
+pub struct Gaps {
+    /// Number of gaps.
+    count: u64,
+    /// Longest gap, s.
+    longest_s: f64,
+    /// Start of the first gap, s.
+    first_at_s: Option<f64>,
 }
 
 /// One array sample from either input format.
@@ -273,12 +291,30 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
     let (mut accel_vs_gyro, mut accel_vs_truth, mut gyro_vs_truth) =
         (ChainErrors::default(), ChainErrors::default(), ChainErrors::default());
     let (mut samples_read, mut gyro_saturated_samples) = (0u64, 0u64);
+    let mut gaps = Gaps::default();
+    let mut shortest_dt = f64::INFINITY;
     let first_time_s = first.time_s;
-    // Set by the first pass of the loop below, which always runs.
-    let mut last_time_s;
+    let mut last_time_s = first.time_s;
     let mut s = first;
     let mut reader_buf = None;
     loop {
+        if samples_read > 0 {
+            let dt = s.time_s - last_time_s;
+            shortest_dt = shortest_dt.min(dt);
+            if dt > GAP_FACTOR * shortest_dt {
+                if gaps.count == 0 {
+                    eprintln!(
+                        "warning: {}: {dt:.6} s gap before t = {} s ({}x the sample interval); integrating across it",
+                        a.input.display(),
+                        s.time_s,
+                        (dt / shortest_dt).round()
+                    );
+                    gaps.first_at_s = Some(last_time_s);
+                }
+                gaps.count += 1;
+                gaps.longest_s = gaps.longest_s.max(dt);
+            }
+        }
         samples_read += 1;
         let step = chains.step(s.time_s, &s.readings, s.gyro_b)?;
         let t = s.time_s;
@@ -344,6 +380,7 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         last_time_s: Some(last_time_s),
         reader: input.stats(),
         gyro_saturated_samples,
+        gaps,
         truth: truth.as_ref().map(|t| t.scenario().name().to_owned()),
         comparison: Comparison {
             accel_vs_gyro: has_gyro.then_some(accel_vs_gyro),
