@@ -169,3 +169,121 @@ impl Chains {
         Ok(self.last.insert(Step { solution, accel, gyro }))
     }
 }
+
+/// The bands of true rate (deg/s) the rate statistics are split into.
+pub const RATE_BANDS_DPS: [(f64, f64); 3] = [(300.0, 800.0), (800.0, 1500.0), (1500.0, 2000.0)];
+
+/// Quantiles of a positive quantity from a log-spaced histogram (bounded
+/// memory whatever the log length; resolution 1 % of the value).
+#[derive(Debug, Clone)]
+struct LogHistogram {
+    counts: Vec<u64>,
+    total: u64,
+}
+
+impl LogHistogram {
+    const LO: f64 = 1e-6;
+    const PER_DECADE: f64 = 230.0; // 10^(1/230) ≈ 1.01
+    const DECADES: f64 = 9.0;
+
+    fn new() -> Self {
+        LogHistogram { counts: vec![0; (Self::PER_DECADE * Self::DECADES) as usize + 2], total: 0 }
+    }
+
+    fn add(&mut self, x: f64) {
+        let bin = if x <= Self::LO || x.is_nan() {
+            0
+        } else {
+            (((x / Self::LO).log10() * Self::PER_DECADE) as usize + 1).min(self.counts.len() - 1)
+        };
+        self.counts[bin] += 1;
+        self.total += 1;
+    }
+
+    /// The `q` quantile (0..1), to the histogram's 1 % resolution (bin centre).
+    fn quantile(&self, q: f64) -> Option<f64> {
+        if self.total == 0 {
+            return None;
+        }
+        let target = (q * self.total as f64).ceil().max(1.0) as u64;
+        let mut seen = 0;
+        for (bin, &c) in self.counts.iter().enumerate() {
+            seen += c;
+            if seen >= target {
+                return Some(if bin == 0 {
+                    Self::LO
+                } else {
+                    Self::LO * 10f64.powf((bin as f64 - 0.5) / Self::PER_DECADE)
+                });
+            }
+        }
+        None
+    }
+}
+
+/// Relative rate error in one band of true rate.
+#[derive(Debug, Clone, Serialize)]
+pub struct BandSummary {
+    /// Band of |ω_ref|, deg/s.
+    pub band_dps: (f64, f64),
+    /// Samples in the band.
+    pub samples: u64,
+    /// Median of |ω̂ − ω_ref| / |ω_ref|.
+    pub median_rel_error: Option<f64>,
+    /// 90th percentile of the same.
+    pub p90_rel_error: Option<f64>,
+    /// Median over the same samples of √trace(CRB_ω) / |ω_ref| (SPEC §7,
+    /// at the reference rate, with the solver's σ), where the Fisher
+    /// information is regular.
+    pub median_rel_sqrt_crb: Option<f64>,
+}
+
+/// Per-band relative rate error against a reference rate (issue: real-array evaluation).
+pub struct RateBands {
+    geometry: ArrayGeometry,
+    sigmas: Vec<f64>,
+    errors: Vec<LogHistogram>,
+    crbs: Vec<LogHistogram>,
+}
+
+impl RateBands {
+    /// For `geometry`, with the per-reading σ (m/s²) the CRB assumes.
+    pub fn new(geometry: &ArrayGeometry, sigma_mps2: f64) -> Self {
+        let n = RATE_BANDS_DPS.len();
+        RateBands {
+            geometry: geometry.clone(),
+            sigmas: vec![sigma_mps2; geometry.len()],
+            errors: vec![LogHistogram::new(); n],
+            crbs: vec![LogHistogram::new(); n],
+        }
+    }
+
+    /// Add one sample: the estimate and the reference rate, rad/s.
+    pub fn add(&mut self, estimate: &Vector3<f64>, reference: &Vector3<f64>) {
+        let w = reference.norm();
+        let dps = w.to_degrees();
+        let Some(band) = RATE_BANDS_DPS.iter().position(|(lo, hi)| dps >= *lo && dps < *hi) else {
+            return;
+        };
+        self.errors[band].add((estimate - reference).norm() / w);
+        if let Ok(crb) = abins_angular_rate::crb::crb_single_axis(&self.geometry, &self.sigmas, reference, &[]) {
+            let tr = crb[(0, 0)] + crb[(1, 1)] + crb[(2, 2)];
+            self.crbs[band].add(tr.max(0.0).sqrt() / w);
+        }
+    }
+
+    /// The table.
+    pub fn summary(&self) -> Vec<BandSummary> {
+        RATE_BANDS_DPS
+            .iter()
+            .enumerate()
+            .map(|(k, band)| BandSummary {
+                band_dps: *band,
+                samples: self.errors[k].total,
+                median_rel_error: self.errors[k].quantile(0.5),
+                p90_rel_error: self.errors[k].quantile(0.9),
+                median_rel_sqrt_crb: self.crbs[k].quantile(0.5),
+            })
+            .collect()
+    }
+}

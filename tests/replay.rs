@@ -274,3 +274,36 @@ fn regress_nan_readings_and_repeated_stamps_are_skipped_and_counted() {
     assert!(read <= 197, "more samples reported ({read}) than could be read");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `abins calibrate` needs several static orientations: a log at rest in one
+/// orientation must be refused with a clear message, and write no file.
+#[test]
+fn regress_calibrate_refuses_a_single_pose_and_writes_nothing() {
+    let dir = scratch("calibrate");
+    std::fs::write(dir.join("rest.toml"), "kind = \"stationary\"\nduration_s = 12.0\n").unwrap();
+    let log = dir.join("rest.mcap");
+    let o = abins(&[
+        "simulate",
+        "--scenario",
+        s(&dir.join("rest.toml")),
+        "--geometry",
+        &fixture("mimu4444.toml"),
+        "--rate",
+        "62.5",
+        "--errors",
+        "mems",
+        "--gyro-errors",
+        "mems",
+        "-o",
+        s(&log),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let cal = dir.join("cal.toml");
+    let o = abins(&["calibrate", s(&log), "-o", s(&cal)]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(err.contains("rest.mcap") && err.contains("static poses"), "{err}");
+    assert!(String::from_utf8_lossy(&o.stdout).contains("1 static poses"), "{}", String::from_utf8_lossy(&o.stdout));
+    assert!(!cal.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -111,6 +111,7 @@ fn accelerometric(out_dir: &Path) -> anyhow::Result<()> {
             },
             out: Some(out_dir.join(format!("replay_{grade}.mcap"))),
             report: Some(out_dir.join(format!("report_{grade}"))),
+            calibration: None,
             quiet: true,
         };
         let summary = replay::replay(&args)?;

@@ -1,6 +1,7 @@
 //! Command-line interface: argument types and dispatch.
 
 mod bounds;
+mod calibrate;
 mod demo;
 mod errors;
 mod info;
@@ -35,6 +36,8 @@ enum Command {
     Replay(replay::Args),
     /// Topics, schemas, counts, rates, time span and geometry of an MCAP file.
     Info(info::Args),
+    /// Calibrate an IMU array's accelerometers (and gyro biases) from the static poses in a log.
+    Calibrate(calibrate::Args),
 }
 
 /// Run the parsed command.
@@ -46,5 +49,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Simulate(a) => simulate::run(a),
         Command::Replay(a) => replay::run(a),
         Command::Info(a) => info::run(a),
+        Command::Calibrate(a) => calibrate::run(a),
     }
 }

@@ -45,6 +45,10 @@ pub struct Args {
     /// Report directory (summary.json, timeseries.csv, PNG plots).
     #[arg(long, value_name = "DIR")]
     pub report: Option<PathBuf>,
+    /// Calibration file (from `abins calibrate`) applied to every reading
+    /// and to the gyro truth.
+    #[arg(long, value_name = "CALIB.toml")]
+    pub calibration: Option<PathBuf>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -64,12 +68,45 @@ pub struct Summary {
     reader: Option<ReplayStats>,
     /// Samples whose gyro truth was saturated (kept out of the rate statistics).
     gyro_saturated_samples: u64,
+    /// Relative rate error of the accelerometric solution against the gyro
+    /// truth, per band of true rate (gyro-saturated samples left out).
+    rate_bands: Option<Vec<crate::pipeline::BandSummary>>,
     /// Intervals longer than [`GAP_FACTOR`] times the shortest seen: the
     /// chains integrate across them by interpolation, so results after a gap
     /// are degraded (a warning is printed too).
     gaps: Gaps,
     truth: Option<String>,
     comparison: Comparison,
+}
+
+/// A calibration file applied to the readings and to the gyro truth.
+struct Calibrator {
+    calibration: abins_sensor_model::Calibration,
+    geometry: abins_sensor_model::ArrayGeometry,
+    /// Mean over the triads of their gyro bias rotated into the array frame
+    /// (the gyro truth is the mean of the rotated gyros).
+    gyro_bias_b: Vector3<f64>,
+}
+
+impl Calibrator {
+    fn load(path: &Path, geometry: &GeometryFile) -> anyhow::Result<Self> {
+        let g = geometry.geometry();
+        let calibration = abins_replay::load_calibration(path, g.triads().len())?;
+        let mut sum = Vector3::zeros();
+        for (t, c) in g.triads().iter().zip(&calibration.triads) {
+            sum += t.imu.array_from_sensor * c.gyro_bias_rad_s.map_or(Vector3::zeros(), Vector3::from);
+        }
+        let gyro_bias_b = sum / g.triads().len().max(1) as f64;
+        Ok(Calibrator { calibration, geometry: g.clone(), gyro_bias_b })
+    }
+
+    fn apply(&self, s: &mut Sample) -> anyhow::Result<()> {
+        self.calibration.correct_readings(&self.geometry, &mut s.readings)?;
+        if let Some(w) = &mut s.gyro_b {
+            *w -= self.gyro_bias_b;
+        }
+        Ok(())
+    }
 }
 
 /// An interval this many times the shortest one counts as a gap.
@@ -259,9 +296,20 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         }
     });
 
-    let Some(first) = input.next()? else {
+    let calibration = match &a.calibration {
+        Some(p) => Some(Calibrator::load(p, &geometry)?),
+        None => None,
+    };
+    let correct = |s: &mut Sample| -> anyhow::Result<()> {
+        if let Some(c) = &calibration {
+            c.apply(s).with_context(|| format!("applying the calibration at t = {} s", s.time_s))?;
+        }
+        Ok(())
+    };
+    let Some(mut first) = input.next()? else {
         bail!("{}: no array samples", a.input.display());
     };
+    correct(&mut first)?;
     let init = a.init.resolve_or(truth.as_ref().map(|t| t.state_at(first.time_s).nav_state()), first.time_s)?;
     // The sign of ω (SPEC §8) is anchored once, by the gyro at the first
     // sample where there is one, else by the truth; never again after.
@@ -292,6 +340,7 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         (ChainErrors::default(), ChainErrors::default(), ChainErrors::default());
     let (mut samples_read, mut gyro_saturated_samples) = (0u64, 0u64);
     let mut gaps = Gaps::default();
+    let mut bands = crate::pipeline::RateBands::new(geometry.geometry(), a.sigma);
     let mut shortest_dt = f64::INFINITY;
     let first_time_s = first.time_s;
     let mut last_time_s = first.time_s;
@@ -316,6 +365,9 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
             }
         }
         samples_read += 1;
+        if samples_read > 1 {
+            correct(&mut s)?;
+        }
         let step = chains.step(s.time_s, &s.readings, s.gyro_b)?;
         let t = s.time_s;
         last_time_s = t;
@@ -326,6 +378,9 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
             gyro_saturated_samples += 1;
         }
         let gyro_rate = s.gyro_b.filter(|_| !s.gyro_saturated);
+        if let Some(wg) = &gyro_rate {
+            bands.add(&w, wg);
+        }
         if let Some(g) = &step.gyro {
             accel_vs_gyro.add(gyro_rate.map(|wg| (w - wg).norm()), &step.accel.difference(g));
         }
@@ -380,6 +435,7 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         last_time_s: Some(last_time_s),
         reader: input.stats(),
         gyro_saturated_samples,
+        rate_bands: has_gyro.then(|| bands.summary()),
         gaps,
         truth: truth.as_ref().map(|t| t.scenario().name().to_owned()),
         comparison: Comparison {

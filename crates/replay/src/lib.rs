@@ -1,6 +1,7 @@
 #![doc = include_str!("../README.md")]
 #![deny(missing_docs)]
 
+mod calibration_file;
 pub mod cdr;
 mod csv_array;
 mod csv_imu;
@@ -13,6 +14,7 @@ mod mcap_out;
 mod output;
 pub mod ros2;
 
+pub use calibration_file::{CALIBRATION_FORMAT, CALIBRATION_VERSION, load_calibration, save_calibration};
 pub use csv_array::{CsvArrayReader, CsvArrayRow};
 pub use csv_imu::{ImuCsvReader, ImuForm, ImuRecord};
 pub use csv_nav::{ImuCsvWriter, NAV_HEADER, NavCsvWriter};

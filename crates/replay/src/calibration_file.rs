@@ -1,0 +1,103 @@
+//! Calibration files (TOML, versioned): what `abins calibrate` writes and
+//! `abins replay --calibration` reads.
+//!
+//! ```toml
+//! format = "abins-calibration"
+//! version = 1
+//! source = "exp1.mcap"            # the log it was estimated from (informative)
+//! gravity_mps2 = 9.81
+//! poses = 20
+//! [[triads]]                      # one per triad, geometry order
+//! accel_correction = [[1.002, 0.001, 0.0], [0.001, 0.998, 0.0], [0.0, 0.0, 1.0]]   # T: f = T (y - b)
+//! accel_bias_mps2 = [-0.31, 0.12, -0.05]
+//! gyro_bias_rad_s = [0.01, -0.02, 0.0]
+//! residual_rms_before_mps2 = 0.3
+//! residual_rms_after_mps2 = 0.002
+//! ```
+
+use crate::error::ReplayError;
+use abins_sensor_model::Calibration;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The `format` value of a calibration file.
+pub const CALIBRATION_FORMAT: &str = "abins-calibration";
+/// The version this build reads and writes.
+pub const CALIBRATION_VERSION: u32 = 1;
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileRepr {
+    format: String,
+    version: u32,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    source: Option<String>,
+    #[serde(flatten)]
+    calibration: Calibration,
+}
+
+fn err(path: &Path, message: String) -> ReplayError {
+    ReplayError::Geometry { path: path.to_owned(), message }
+}
+
+/// Read and validate a calibration file; `triads` is the geometry's triad count.
+pub fn load_calibration(path: &Path, triads: usize) -> Result<Calibration, ReplayError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ReplayError::Io { path: path.to_owned(), source })?;
+    // Format and version first, so a newer file says so instead of failing on a field.
+    let table: toml::Table = toml::from_str(&text).map_err(|e| err(path, format!("not TOML: {e}")))?;
+    let format = table.get("format").and_then(|v| v.as_str()).unwrap_or("");
+    if format != CALIBRATION_FORMAT {
+        return Err(err(path, format!("format is {format:?}, expected {CALIBRATION_FORMAT:?}")));
+    }
+    let version = table.get("version").and_then(|v| v.as_integer()).unwrap_or(-1);
+    if version != i64::from(CALIBRATION_VERSION) {
+        return Err(err(path, format!("version {version} is not supported (this build reads {CALIBRATION_VERSION})")));
+    }
+    let repr: FileRepr = toml::from_str(&text).map_err(|e| err(path, format!("not a calibration file: {e}")))?;
+    repr.calibration.validate().map_err(|e| err(path, e.to_string()))?;
+    if repr.calibration.triads.len() != triads {
+        return Err(err(
+            path,
+            format!("calibrates {} triads but the geometry has {triads}", repr.calibration.triads.len()),
+        ));
+    }
+    Ok(repr.calibration)
+}
+
+/// Write `calibration` to `path` (under a temporary name, renamed when complete).
+pub fn save_calibration(path: &Path, calibration: &Calibration, source: Option<&str>) -> Result<(), ReplayError> {
+    let repr = FileRepr {
+        format: CALIBRATION_FORMAT.into(),
+        version: CALIBRATION_VERSION,
+        source: source.map(str::to_owned),
+        calibration: calibration.clone(),
+    };
+    let text = toml::to_string(&repr).map_err(|e| err(path, format!("cannot serialise: {e}")))?;
+    let mut out = crate::output::AtomicFile::create(path)?;
+    use std::io::Write;
+    out.writer()
+        .write_all(format!("# abins calibration: f = T (y - b) per triad, sensor frame, SI units.\n{text}").as_bytes())
+        .map_err(|source| ReplayError::Io { path: path.to_owned(), source })?;
+    out.commit()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn regress_round_trip_and_errors() {
+        let dir = std::env::temp_dir().join(format!("abins-calib-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("c.toml");
+        let mut c = Calibration::identity(2);
+        c.triads[1].accel_bias_mps2 = [0.1, -0.2, 0.3];
+        save_calibration(&p, &c, Some("log.mcap")).unwrap();
+        assert_eq!(load_calibration(&p, 2).unwrap(), c);
+        let msg = load_calibration(&p, 8).unwrap_err().to_string();
+        assert!(msg.contains("c.toml") && msg.contains("8"), "{msg}");
+        std::fs::write(&p, "format = \"abins-calibration\"\nversion = 9\n").unwrap();
+        assert!(load_calibration(&p, 2).unwrap_err().to_string().contains("version 9"));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
