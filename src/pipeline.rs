@@ -26,6 +26,20 @@ pub enum SolverChoice {
     Recursive,
 }
 
+/// Tuning of the recursive estimator (its builder's defaults where `None`).
+#[derive(Debug, Clone, Copy, Default, clap::Args)]
+pub struct RecursiveTuning {
+    /// Recursive solver: spectral density of the angular jerk driving ε, rad/s²/√s.
+    #[arg(long)]
+    pub angular_accel_noise: Option<f64>,
+    /// Recursive solver: spectral density of white noise on ω, rad/s/√s.
+    #[arg(long)]
+    pub rate_noise: Option<f64>,
+    /// Recursive solver: Gauss–Newton iterations per sample.
+    #[arg(long)]
+    pub iterations: Option<usize>,
+}
+
 /// Build the chosen solver for a geometry. `sigma_mps2` is the per-reading
 /// noise the solver assumes; `prior` anchors the sign of ω (SPEC §8).
 pub fn build_solver(
@@ -33,6 +47,7 @@ pub fn build_solver(
     geometry: &ArrayGeometry,
     sigma_mps2: f64,
     prior: Option<Vector3<f64>>,
+    tuning: &RecursiveTuning,
 ) -> anyhow::Result<Box<dyn RateSolver>> {
     Ok(match choice {
         SolverChoice::ClosedForm => {
@@ -53,6 +68,15 @@ pub fn build_solver(
             let mut b = Recursive::builder(geometry).reading_sigma(sigma_mps2);
             if let Some(w) = prior {
                 b = b.with_initial_rate(w);
+            }
+            if let Some(q) = tuning.angular_accel_noise {
+                b = b.angular_accel_noise(q);
+            }
+            if let Some(q) = tuning.rate_noise {
+                b = b.rate_noise(q);
+            }
+            if let Some(n) = tuning.iterations {
+                b = b.iterations(n);
             }
             Box::new(b.build().context("recursive solver")?)
         }

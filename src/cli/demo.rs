@@ -101,6 +101,7 @@ fn accelerometric(out_dir: &Path) -> anyhow::Result<()> {
             geometry: None,
             solver: None,
             sigma,
+            tuning: Default::default(),
             init: Default::default(),
             chain: ChainArgs {
                 earth: EarthArg::Wgs84,

@@ -35,6 +35,8 @@ pub struct Args {
     #[arg(long, default_value_t = 0.01, value_name = "MPS2")]
     pub sigma: f64,
     #[command(flatten)]
+    pub tuning: crate::pipeline::RecursiveTuning,
+    #[command(flatten)]
     pub init: InitArgs,
     #[command(flatten)]
     pub chain: ChainArgs,
@@ -314,7 +316,7 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
     // The sign of ω (SPEC §8) is anchored once, by the gyro at the first
     // sample where there is one, else by the truth; never again after.
     let prior = first.gyro_b.or_else(|| truth.as_ref().map(|t| t.state_at(first.time_s).omega_ib_b));
-    let solver = build_solver(solver_choice, geometry.geometry(), a.sigma, prior)?;
+    let solver = build_solver(solver_choice, geometry.geometry(), a.sigma, prior, &a.tuning)?;
     let mut chains = Chains::try_new(solver, init, a.chain.earth_model(), first.gyro_b.is_some(), 1e-3)?;
 
     let mut out = match &a.out {

@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# Accelerometer-only angular rate on the real MIMU4444 recordings, against the
+# gyros (issue: real array data). Reads ../shared/data/mimu4444/exp{1,2}.mcap
+# when present (never copied into the repository); writes everything under
+# benchsuite/out/mimu4444/. For each calibration source (exp1, exp2) and each
+# evaluated experiment, replays with least squares and the recursive
+# estimator (prior = the gyros at the first sample only, never again) and
+# prints, per band of true rate, the median and 90th percentile of
+# |w_accel - w_gyro| / |w_gyro|, the sample count and the median sqrt(CRB)/|w|,
+# gyro-saturated samples left out.
+#
+#   bash benchsuite/mimu4444_eval.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+data="${MIMU4444_DIR:-../shared/data/mimu4444}"
+out=benchsuite/out/mimu4444
+[ -f "$data/exp1.mcap" ] || { echo "no $data/exp1.mcap: nothing to evaluate"; exit 0; }
+mkdir -p "$out"
+cargo build -q --release
+abins=target/release/abins
+sigma=0.05
+recursive_tuning=(--angular-accel-noise 1000 --iterations 5)
+for e in exp1 exp2; do
+  "$abins" calibrate "$data/$e.mcap" -o "$out/calib_$e.toml" > "$out/calibrate_$e.txt"
+done
+printf '| calibrated on | evaluated on | solver | band deg/s | samples | median | p90 | median sqrt(CRB) |\n|---|---|---|---|---|---|---|---|\n'
+for cal in none exp1 exp2; do
+  for e in exp1 exp2; do
+    for solver in lsq recursive; do
+      args=(replay "$data/$e.mcap" --solver "$solver" --sigma "$sigma" --quiet --earth flat --lat 59.35 --lon 18.07
+            --report "$out/report_${cal}_${e}_${solver}")
+      [ "$cal" != none ] && args+=(--calibration "$out/calib_$cal.toml")
+      [ "$solver" = recursive ] && args+=("${recursive_tuning[@]}")
+      "$abins" "${args[@]}" > /dev/null 2>> "$out/replay.log"
+      python3 - "$out/report_${cal}_${e}_${solver}/summary.json" "$cal" "$e" "$solver" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1]))
+for b in s["rate_bands"]:
+    pct = lambda x: "-" if x is None else f"{100 * x:.1f} %"
+    lo, hi = b["band_dps"]
+    print(f"| {sys.argv[2]} | {sys.argv[3]} | {sys.argv[4]} | {lo:.0f}-{hi:.0f} | {b['samples']} | "
+          f"{pct(b['median_rel_error'])} | {pct(b['p90_rel_error'])} | {pct(b['median_rel_sqrt_crb'])} |")
+PY
+    done
+  done
+done
