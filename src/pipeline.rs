@@ -256,11 +256,16 @@ pub struct BandSummary {
     pub median_rel_error: Option<f64>,
     /// 90th percentile of the same.
     pub p90_rel_error: Option<f64>,
-    /// Median over the same samples of √trace(CRB_ω) / |ω_ref| (SPEC §7,
-    /// at the reference rate, with the solver's σ), where the Fisher
-    /// information is regular.
+    /// Median of √trace(CRB_ω) / |ω_ref| (SPEC §7, at the reference rate,
+    /// with the solver's σ) over every [`CRB_STRIDE`]-th sample of the band;
+    /// `None` where the geometry does not observe (ω, ε, s), e.g. the six
+    /// radial accelerometers.
     pub median_rel_sqrt_crb: Option<f64>,
 }
+
+/// The CRB (a 9 × 9 inversion) is evaluated on every this-many samples of
+/// a band: its median changes slowly with ω, and replay must stay fast.
+pub const CRB_STRIDE: u64 = 8;
 
 /// Per-band relative rate error against a reference rate (issue: real-array evaluation).
 pub struct RateBands {
@@ -268,17 +273,24 @@ pub struct RateBands {
     sigmas: Vec<f64>,
     errors: Vec<LogHistogram>,
     crbs: Vec<LogHistogram>,
+    /// Whether the geometry observes (ω, ε, s) at all (checked once).
+    crb_regular: bool,
 }
 
 impl RateBands {
     /// For `geometry`, with the per-reading σ (m/s²) the CRB assumes.
     pub fn new(geometry: &ArrayGeometry, sigma_mps2: f64) -> Self {
         let n = RATE_BANDS_DPS.len();
+        let sigmas = vec![sigma_mps2; geometry.len()];
+        // A generic rate: singular here means the geometry cannot observe ε or s.
+        let generic = Vector3::new(3.0, -5.0, 7.0);
+        let crb_regular = abins_angular_rate::crb::crb_single_axis(geometry, &sigmas, &generic, &[]).is_ok();
         RateBands {
             geometry: geometry.clone(),
-            sigmas: vec![sigma_mps2; geometry.len()],
+            sigmas,
             errors: vec![LogHistogram::new(); n],
             crbs: vec![LogHistogram::new(); n],
+            crb_regular,
         }
     }
 
@@ -290,6 +302,9 @@ impl RateBands {
             return;
         };
         self.errors[band].add((estimate - reference).norm() / w);
+        if !self.crb_regular || !(self.errors[band].total - 1).is_multiple_of(CRB_STRIDE) {
+            return;
+        }
         if let Ok(crb) = abins_angular_rate::crb::crb_single_axis(&self.geometry, &self.sigmas, reference, &[]) {
             let tr = crb[(0, 0)] + crb[(1, 1)] + crb[(2, 2)];
             self.crbs[band].add(tr.max(0.0).sqrt() / w);
