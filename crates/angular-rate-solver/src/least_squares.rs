@@ -131,29 +131,13 @@ impl LeastSquaresBuilder {
     }
 }
 
-/// Rows of SPEC §2's linear form, unknowns `(w_O, ε, W_xx, W_yy, W_zz,
-/// W_xy, W_xz, W_yz)`.
+/// Rows of SPEC §2's linear form ([`abins_sensor_model::design_row`]),
+/// unknowns `(w_O, ε, W_xx, W_yy, W_zz, W_xy, W_xz, W_yz)`.
 pub(crate) fn design_matrix(g: &ArrayGeometry) -> DMatrix<f64> {
     let n = g.len();
     let mut h = DMatrix::zeros(n, N_X);
     for (i, el) in g.elements().iter().enumerate() {
-        let (e, r) = (el.axis, el.position_m);
-        let b = r.cross(&e);
-        let er = e.dot(&r);
-        let row = [
-            e.x,
-            e.y,
-            e.z,
-            b.x,
-            b.y,
-            b.z,
-            e.x * r.x - er,
-            e.y * r.y - er,
-            e.z * r.z - er,
-            e.x * r.y + e.y * r.x,
-            e.x * r.z + e.z * r.x,
-            e.y * r.z + e.z * r.y,
-        ];
+        let row = abins_sensor_model::design_row(el);
         for (j, v) in row.iter().enumerate() {
             h[(i, j)] = *v;
         }
