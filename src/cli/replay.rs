@@ -70,6 +70,9 @@ pub struct Summary {
     reader: Option<ReplayStats>,
     /// Samples whose gyro truth was saturated (kept out of the rate statistics).
     gyro_saturated_samples: u64,
+    /// Samples the solver flagged as degraded (SPEC §4, §8): below the limit
+    /// of effective use, sign ambiguous, a squared rate clamped at zero.
+    degraded: Degraded,
     /// Relative rate error of the accelerometric solution against the gyro
     /// truth, per band of true rate (gyro-saturated samples left out).
     rate_bands: Option<Vec<crate::pipeline::BandSummary>>,
@@ -109,6 +112,14 @@ impl Calibrator {
         }
         Ok(())
     }
+}
+
+/// Counts of the solver's quality flags.
+#[derive(Debug, Default, Serialize)]
+pub struct Degraded {
+    below_effective_use: u64,
+    sign_ambiguous: u64,
+    negative_square_clamped: u64,
 }
 
 /// An interval this many times the shortest one counts as a gap.
@@ -342,6 +353,7 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         (ChainErrors::default(), ChainErrors::default(), ChainErrors::default());
     let (mut samples_read, mut gyro_saturated_samples) = (0u64, 0u64);
     let mut gaps = Gaps::default();
+    let mut degraded = Degraded::default();
     let mut bands = crate::pipeline::RateBands::new(geometry.geometry(), a.sigma);
     let mut shortest_dt = f64::INFINITY;
     let first_time_s = first.time_s;
@@ -374,6 +386,10 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         let t = s.time_s;
         last_time_s = t;
         let w = step.solution.omega_ib_b;
+        let flags = step.solution.quality.flags;
+        degraded.below_effective_use += u64::from(flags.below_effective_use);
+        degraded.sign_ambiguous += u64::from(flags.sign_ambiguous);
+        degraded.negative_square_clamped += u64::from(flags.negative_square_clamped);
         let tr = truth.as_ref().map(|tr| tr.state_at(t));
         let truth_nav = tr.map(|x| x.nav_state());
         if s.gyro_saturated {
@@ -437,6 +453,7 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         last_time_s: Some(last_time_s),
         reader: input.stats(),
         gyro_saturated_samples,
+        degraded,
         rate_bands: has_gyro.then(|| bands.summary()),
         gaps,
         truth: truth.as_ref().map(|t| t.scenario().name().to_owned()),
@@ -476,6 +493,12 @@ pub fn print_summary(s: &Summary) {
         s.elements,
         s.solver
     );
+    if s.degraded.below_effective_use > 0 {
+        println!(
+            "{} of {} samples below the limit of effective use (SPEC §4): their rates are not resolved",
+            s.degraded.below_effective_use, s.samples_read
+        );
+    }
     println!(
         "{:<30} {:>16} {:>16} {:>14} {:>14} {:>14}",
         "comparison", "rate RMSE deg/s", "rate max deg/s", "att. max deg", "horiz. max m", "vert. max m"
