@@ -307,3 +307,33 @@ fn regress_calibrate_refuses_a_single_pose_and_writes_nothing() {
     assert!(!cal.exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// At rest the accelerometric rate is below the limit of effective use
+/// (SPEC §4): replay must say so in summary.json, not hide it, and every
+/// number it reports must stay finite.
+#[test]
+fn regress_rest_is_reported_as_below_effective_use() {
+    let dir = scratch("rest");
+    std::fs::write(dir.join("rest.toml"), "kind = \"stationary\"\nduration_s = 5.0\n").unwrap();
+    let log = dir.join("rest.mcap");
+    let o = abins(&[
+        "simulate",
+        "--scenario",
+        s(&dir.join("rest.toml")),
+        "--geometry",
+        &fixture("six_radial_rho0.1.toml"),
+        "--rate",
+        "100",
+        "-o",
+        s(&log),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report = dir.join("report");
+    let o = abins(&["replay", s(&log), "--quiet", "--report", s(&report)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(report.join("summary.json")).unwrap();
+    let summary: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(summary["degraded"]["below_effective_use"].as_u64(), Some(501), "{summary}");
+    assert!(!text.contains("NaN") && !text.contains("inf"), "{text}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
