@@ -164,10 +164,11 @@ impl Chains {
         solver: Box<dyn RateSolver>,
         initial: NavState,
         earth: EarthModel,
+        rate_algorithm: RateAlgorithm,
         with_gyro: bool,
         nominal_dt_s: f64,
     ) -> anyhow::Result<Self> {
-        let input = ImuInput::Rates(RateAlgorithm::Quadratic);
+        let input = ImuInput::Rates(rate_algorithm);
         let accel_ins = Strapdown::try_new(initial, earth, input)?;
         let gyro_ins = if with_gyro { Some(Strapdown::try_new(initial, earth, input)?) } else { None };
         Ok(Chains { solver, accel_ins, gyro_ins, last_time_s: None, nominal_dt_s, last: None })

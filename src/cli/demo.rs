@@ -67,7 +67,7 @@ fn run(traj: &Trajectory, rate_hz: f64, input: ImuInput) -> anyhow::Result<Worst
 fn accelerometric(out_dir: &Path) -> anyhow::Result<()> {
     use super::replay::{self, print_summary};
     use super::simulate::{SimulationSpec, simulate_to};
-    use super::strapdown::{ChainArgs, EarthArg, GravityArg, IncrementArg, RateArg};
+    use super::strapdown::RateArg;
     use abins_replay::GeometryFile;
     use abins_sensor_model::{ArrayGeometry, ErrorSpec, GyroErrorSpec};
 
@@ -103,13 +103,8 @@ fn accelerometric(out_dir: &Path) -> anyhow::Result<()> {
             sigma,
             tuning: Default::default(),
             init: Default::default(),
-            chain: ChainArgs {
-                earth: EarthArg::Wgs84,
-                gravity: GravityArg::Wgs84,
-                flat_gravity: 9.80665,
-                increment_algorithm: IncrementArg::ThreeSample,
-                rate_algorithm: RateArg::Quadratic,
-            },
+            earth: Default::default(),
+            rate_algorithm: RateArg::Quadratic,
             out: Some(out_dir.join(format!("replay_{grade}.mcap"))),
             report: Some(out_dir.join(format!("report_{grade}"))),
             calibration: None,

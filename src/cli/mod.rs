@@ -26,7 +26,8 @@ pub struct Cli {
 enum Command {
     /// Run the gyro-based strapdown chain on an IMU CSV log.
     Strapdown(strapdown::Args),
-    /// Simulate a trajectory, integrate it, print the error table (no input needed).
+    /// The main job on simulated data, no input needed: the paper's block on a spinning
+    /// projectile through both chains, with reports; then the gyro chain against truth.
     Demo(demo::Args),
     /// The paper's error analysis for a block size: Table 1, eqs. 5, 7, 10, figures.
     Bounds(bounds::Args),

@@ -4,7 +4,7 @@
 
 use super::init::InitArgs;
 use super::simulate::SCENARIO_METADATA;
-use super::strapdown::ChainArgs;
+use super::strapdown::{EarthArgs, RateArg};
 use crate::pipeline::{ChainErrors, Chains, SolverChoice, build_solver};
 use crate::report::{Comparison, ReportWriter, Row};
 use abins_navigation::NavState;
@@ -39,7 +39,10 @@ pub struct Args {
     #[command(flatten)]
     pub init: InitArgs,
     #[command(flatten)]
-    pub chain: ChainArgs,
+    pub earth: EarthArgs,
+    /// Interpolation of the solved rates within an interval (both chains).
+    #[arg(long, value_enum, default_value_t = RateArg::Quadratic)]
+    pub rate_algorithm: RateArg,
     /// Output MCAP (estimated rate, specific force, attitude, position, the
     /// gyro-based solution and the differences).
     #[arg(short = 'o', long = "out", value_name = "OUT.mcap")]
@@ -328,7 +331,14 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
     // sample where there is one, else by the truth; never again after.
     let prior = first.gyro_b.or_else(|| truth.as_ref().map(|t| t.state_at(first.time_s).omega_ib_b));
     let solver = build_solver(solver_choice, geometry.geometry(), a.sigma, prior, &a.tuning)?;
-    let mut chains = Chains::try_new(solver, init, a.chain.earth_model(), first.gyro_b.is_some(), 1e-3)?;
+    let mut chains = Chains::try_new(
+        solver,
+        init,
+        a.earth.earth_model(),
+        a.rate_algorithm.algorithm(),
+        first.gyro_b.is_some(),
+        1e-3,
+    )?;
 
     let mut out = match &a.out {
         Some(p) => Some(Outputs::create(p, &geometry)?),

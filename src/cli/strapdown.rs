@@ -27,9 +27,9 @@ pub struct Args {
     level: Option<f64>,
 }
 
-/// Earth model and algorithm choices shared by the commands that integrate.
+/// The Earth the commands that integrate navigate over.
 #[derive(Debug, Clone, clap::Args)]
-pub struct ChainArgs {
+pub struct EarthArgs {
     /// Earth model: rotating WGS-84 ellipsoid, or flat non-rotating (lab data).
     #[arg(long, value_enum, default_value_t = EarthArg::Wgs84)]
     pub earth: EarthArg,
@@ -39,6 +39,33 @@ pub struct ChainArgs {
     /// Gravity for --earth flat, m/s².
     #[arg(long, default_value_t = 9.80665, value_name = "MPS2")]
     pub flat_gravity: f64,
+}
+
+impl Default for EarthArgs {
+    fn default() -> Self {
+        EarthArgs { earth: EarthArg::Wgs84, gravity: GravityArg::Wgs84, flat_gravity: 9.80665 }
+    }
+}
+
+impl EarthArgs {
+    pub fn earth_model(&self) -> EarthModel {
+        match self.earth {
+            EarthArg::Wgs84 => EarthModel::Wgs84 {
+                gravity: match self.gravity {
+                    GravityArg::Wgs84 => GravityModel::Wgs84,
+                    GravityArg::LinearHeight => GravityModel::LinearHeight,
+                },
+            },
+            EarthArg::Flat => EarthModel::FlatLocal { gravity_mps2: self.flat_gravity },
+        }
+    }
+}
+
+/// Earth model and algorithm choices of `abins strapdown`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ChainArgs {
+    #[command(flatten)]
+    pub earth: EarthArgs,
     /// Coning/sculling algorithm for increment logs.
     #[arg(long, value_enum, default_value_t = IncrementArg::ThreeSample)]
     pub increment_algorithm: IncrementArg,
@@ -74,25 +101,19 @@ pub enum RateArg {
     Quadratic,
 }
 
-impl ChainArgs {
-    pub fn earth_model(&self) -> EarthModel {
-        match self.earth {
-            EarthArg::Wgs84 => EarthModel::Wgs84 {
-                gravity: match self.gravity {
-                    GravityArg::Wgs84 => GravityModel::Wgs84,
-                    GravityArg::LinearHeight => GravityModel::LinearHeight,
-                },
-            },
-            EarthArg::Flat => EarthModel::FlatLocal { gravity_mps2: self.flat_gravity },
+impl RateArg {
+    pub fn algorithm(self) -> RateAlgorithm {
+        match self {
+            RateArg::Linear => RateAlgorithm::Linear,
+            RateArg::Quadratic => RateAlgorithm::Quadratic,
         }
     }
+}
 
+impl ChainArgs {
     pub fn input(&self, form: ImuForm) -> ImuInput {
         match form {
-            ImuForm::Rates => ImuInput::Rates(match self.rate_algorithm {
-                RateArg::Linear => RateAlgorithm::Linear,
-                RateArg::Quadratic => RateAlgorithm::Quadratic,
-            }),
+            ImuForm::Rates => ImuInput::Rates(self.rate_algorithm.algorithm()),
             ImuForm::Increments => ImuInput::Increments(match self.increment_algorithm {
                 IncrementArg::OneSample => IncrementAlgorithm::OneSample,
                 IncrementArg::TwoSample => IncrementAlgorithm::TwoSample,
@@ -123,7 +144,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         bail!("{}: no data rows", a.imu.display());
     };
     let state0 = initial.state(first.time_s());
-    let mut ins = Strapdown::try_new(state0, a.chain.earth_model(), a.chain.input(reader.form()))
+    let mut ins = Strapdown::try_new(state0, a.chain.earth.earth_model(), a.chain.input(reader.form()))
         .with_context(|| format!("{}: bad initial state", a.imu.display()))?;
     let mut out = NavCsvWriter::create(&a.out)?;
     let mut record = Some(first);
