@@ -207,7 +207,9 @@ impl Chart {
                             s.points.iter().copied().filter(|&(x, y)| ok(x, self.log_x) && ok(y, self.log_y)).collect();
                         match s.mark {
                             Mark::Line => chart
-                                .draw_series(LineSeries::new(p, color.stroke_width(2)))
+                                // Width 1: plotters joins thicker polylines with miters, which
+                                // spike far out of the frame on noisy data.
+                                .draw_series(LineSeries::new(p, color.stroke_width(1)))
                                 .map(|_| ())
                                 .map_err(|e| draw_err(&e))?,
                             Mark::Dots => chart
