@@ -1,0 +1,182 @@
+//! Failure-mode suite: a synthetic six-accelerometer log damaged in many
+//! ways, each replayed by the binary. Every run must either succeed with the
+//! damage counted in summary.json and never more samples than were written,
+//! or fail with an error naming the file; never panic; and on failure leave
+//! nothing under the final output names.
+
+use abins_replay::ros2::{AccelerometerArray, Header, Imu};
+use abins_replay::{GeometryFile, McapOut};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const SAMPLES: usize = 2000;
+
+fn fixture() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/geometry/six_radial_rho0.1.toml")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("abins-failure-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// One message of the log before it is written.
+#[derive(Clone)]
+struct Msg {
+    array: bool,
+    t_ns: i64,
+    readings: Vec<f64>,
+}
+
+fn clean_messages() -> Vec<Msg> {
+    let mut v = Vec::new();
+    for k in 0..SAMPLES {
+        let t_ns = k as i64 * 1_000_000;
+        let x = (k as f64 * 0.13).sin() * 1e-3;
+        v.push(Msg { array: true, t_ns, readings: vec![-40.0 + x, -40.0, -9.8, -40.0 - x, -40.0, 9.8] });
+        v.push(Msg { array: false, t_ns, readings: vec![] });
+    }
+    v
+}
+
+fn write(path: &Path, msgs: &[Msg]) {
+    let geometry = GeometryFile::load(&fixture()).unwrap();
+    let mut out = McapOut::create(path).unwrap();
+    let array = out.channel::<AccelerometerArray>("/accel_array").unwrap();
+    let gyro = out.channel::<Imu>("/abins/truth/imu").unwrap();
+    out.geometry(&geometry).unwrap();
+    for m in msgs {
+        let t = m.t_ns as f64 * 1e-9;
+        let log_ns = m.t_ns.max(0) as u64;
+        if m.array {
+            let msg = AccelerometerArray {
+                header: Header::at(t, "array"),
+                specific_force: m.readings.clone(),
+                saturated: vec![],
+            };
+            out.write_ns(&array, log_ns, &msg).unwrap();
+        } else {
+            let g = Imu {
+                header: Header::at(t, "array"),
+                angular_velocity: nalgebra::Vector3::new(0.0, 0.0, 20.0),
+                ..Default::default()
+            };
+            out.write_ns(&gyro, log_ns, &g).unwrap();
+        }
+    }
+    out.finish().unwrap();
+}
+
+/// Replay `log`; check the invariants; return whether it succeeded.
+fn check(log: &Path, dir: &Path, case: &str) -> bool {
+    let out = dir.join(format!("{case}.out.mcap"));
+    let report = dir.join(format!("{case}.report"));
+    let o = Command::new(env!("CARGO_BIN_EXE_abins"))
+        .args(["replay", log.to_str().unwrap(), "--quiet", "--lat", "10", "--lon", "20", "-o"])
+        .arg(&out)
+        .arg("--report")
+        .arg(&report)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("panicked"), "{case}: {err}");
+    if o.status.success() {
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(report.join("summary.json")).unwrap()).unwrap();
+        let read = summary["samples_read"].as_u64().unwrap();
+        assert!(read as usize <= SAMPLES, "{case}: {read} samples reported from {SAMPLES} written");
+        assert!(out.is_file(), "{case}: success without the output MCAP");
+        true
+    } else {
+        assert!(
+            err.contains(log.file_name().unwrap().to_str().unwrap()),
+            "{case}: error does not name the file: {err}"
+        );
+        assert!(!out.exists(), "{case}: output left under its final name");
+        assert!(!report.join("summary.json").exists(), "{case}: report left behind");
+        false
+    }
+}
+
+#[test]
+fn regress_truncations_and_flipped_bytes() {
+    let dir = scratch("bytes");
+    let log = dir.join("clean.mcap");
+    write(&log, &clean_messages());
+    assert!(check(&log, &dir, "clean"));
+    let bytes = std::fs::read(&log).unwrap();
+    let mut flips_refused = 0;
+    for i in 1..=24 {
+        let at = bytes.len() * i / 25;
+        let p = dir.join(format!("trunc{i}.mcap"));
+        std::fs::write(&p, &bytes[..at]).unwrap();
+        // A truncated file has lost at least its summary and footer.
+        assert!(!check(&p, &dir, &format!("trunc{i}")), "truncation at byte {at} was accepted");
+        let mut b = bytes.clone();
+        for x in &mut b[at..(at + 4).min(bytes.len())] {
+            *x ^= 0xa5;
+        }
+        let p = dir.join(format!("flip{i}.mcap"));
+        std::fs::write(&p, &b).unwrap();
+        // Flips inside a chunk fail its CRC; flips in the message indexes or
+        // the summary (which replay does not need) may pass: either is fine.
+        flips_refused += usize::from(!check(&p, &dir, &format!("flip{i}")));
+    }
+    println!("24 of 24 truncations and {flips_refused} of 24 flipped files refused");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn regress_dropped_duplicated_reordered_and_nan_messages() {
+    let dir = scratch("messages");
+    let clean = clean_messages();
+    let mut cases: Vec<(&str, Vec<Msg>)> = Vec::new();
+    // Drop every 97th message (array or gyro): incomplete groups, counted.
+    cases.push(("drop", clean.iter().enumerate().filter(|(i, _)| i % 97 != 0).map(|(_, m)| m.clone()).collect()));
+    // Duplicate every 101st message.
+    let mut dup = Vec::new();
+    for (i, m) in clean.iter().enumerate() {
+        dup.push(m.clone());
+        if i % 101 == 0 {
+            dup.push(m.clone());
+        }
+    }
+    cases.push(("duplicate", dup));
+    // Swap the stamps of two neighbouring samples.
+    let mut swap = clean.clone();
+    for m in swap.iter_mut() {
+        if m.t_ns == 500_000_000 {
+            m.t_ns = 501_000_000;
+        } else if m.t_ns == 501_000_000 {
+            m.t_ns = 500_000_000;
+        }
+    }
+    cases.push(("reorder", swap));
+    // NaN and infinite readings sprinkled in.
+    let mut nan = clean.clone();
+    for (i, m) in nan.iter_mut().enumerate() {
+        if m.array && i % 173 == 0 {
+            m.readings[i % 6] = if i % 2 == 0 { f64::NAN } else { f64::INFINITY };
+        }
+    }
+    cases.push(("nan", nan));
+    for (name, msgs) in &cases {
+        let log = dir.join(format!("{name}.mcap"));
+        write(&log, msgs);
+        let ok = check(&log, &dir, name);
+        println!("{name}: {}", if ok { "replayed, damage counted" } else { "refused" });
+        if *name == "drop" || *name == "nan" {
+            assert!(ok, "{name}: skippable damage must not stop the replay");
+            let summary: serde_json::Value = serde_json::from_str(
+                &std::fs::read_to_string(dir.join(format!("{name}.report/summary.json"))).unwrap(),
+            )
+            .unwrap();
+            let skipped: u64 =
+                summary["reader"]["skipped"].as_object().unwrap().values().map(|v| v.as_u64().unwrap()).sum();
+            assert!(skipped > 0, "{name}: damage not counted: {summary}");
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
