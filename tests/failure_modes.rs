@@ -69,8 +69,8 @@ fn write(path: &Path, msgs: &[Msg]) {
     out.finish().unwrap();
 }
 
-/// Replay `log`; check the invariants; return whether it succeeded.
-fn check(log: &Path, dir: &Path, case: &str) -> bool {
+/// Replay `log`; check the invariants; return the summary if it succeeded.
+fn check(log: &Path, dir: &Path, case: &str) -> Option<serde_json::Value> {
     let out = dir.join(format!("{case}.out.mcap"));
     let report = dir.join(format!("{case}.report"));
     let o = Command::new(env!("CARGO_BIN_EXE_abins"))
@@ -88,7 +88,7 @@ fn check(log: &Path, dir: &Path, case: &str) -> bool {
         let read = summary["samples_read"].as_u64().unwrap();
         assert!(read as usize <= SAMPLES, "{case}: {read} samples reported from {SAMPLES} written");
         assert!(out.is_file(), "{case}: success without the output MCAP");
-        true
+        Some(summary)
     } else {
         assert!(
             err.contains(log.file_name().unwrap().to_str().unwrap()),
@@ -96,7 +96,7 @@ fn check(log: &Path, dir: &Path, case: &str) -> bool {
         );
         assert!(!out.exists(), "{case}: output left under its final name");
         assert!(!report.join("summary.json").exists(), "{case}: report left behind");
-        false
+        None
     }
 }
 
@@ -105,7 +105,7 @@ fn regress_truncations_and_flipped_bytes() {
     let dir = scratch("bytes");
     let log = dir.join("clean.mcap");
     write(&log, &clean_messages());
-    assert!(check(&log, &dir, "clean"));
+    let clean = check(&log, &dir, "clean").expect("the clean log replays");
     let bytes = std::fs::read(&log).unwrap();
     let mut flips_refused = 0;
     for i in 1..=24 {
@@ -113,7 +113,7 @@ fn regress_truncations_and_flipped_bytes() {
         let p = dir.join(format!("trunc{i}.mcap"));
         std::fs::write(&p, &bytes[..at]).unwrap();
         // A truncated file has lost at least its summary and footer.
-        assert!(!check(&p, &dir, &format!("trunc{i}")), "truncation at byte {at} was accepted");
+        assert!(check(&p, &dir, &format!("trunc{i}")).is_none(), "truncation at byte {at} was accepted");
         let mut b = bytes.clone();
         for x in &mut b[at..(at + 4).min(bytes.len())] {
             *x ^= 0xa5;
@@ -121,8 +121,15 @@ fn regress_truncations_and_flipped_bytes() {
         let p = dir.join(format!("flip{i}.mcap"));
         std::fs::write(&p, &b).unwrap();
         // Flips inside a chunk fail its CRC; flips in the message indexes or
-        // the summary (which replay does not need) may pass: either is fine.
-        flips_refused += usize::from(!check(&p, &dir, &format!("flip{i}")));
+        // the summary (which replay does not need) may pass, and must then
+        // give exactly the clean result.
+        match check(&p, &dir, &format!("flip{i}")) {
+            None => flips_refused += 1,
+            Some(s) => {
+                assert_eq!(s["samples_read"], clean["samples_read"], "flip at byte {at}");
+                assert_eq!(s["comparison"], clean["comparison"], "flip at byte {at} changed the result");
+            }
+        }
     }
     println!("24 of 24 truncations and {flips_refused} of 24 flipped files refused");
     std::fs::remove_dir_all(&dir).unwrap();
@@ -165,7 +172,7 @@ fn regress_dropped_duplicated_reordered_and_nan_messages() {
     for (name, msgs) in &cases {
         let log = dir.join(format!("{name}.mcap"));
         write(&log, msgs);
-        let ok = check(&log, &dir, name);
+        let ok = check(&log, &dir, name).is_some();
         println!("{name}: {}", if ok { "replayed, damage counted" } else { "refused" });
         if *name == "drop" || *name == "nan" {
             assert!(ok, "{name}: skippable damage must not stop the replay");
