@@ -169,14 +169,7 @@ impl Input {
     fn next_into(&mut self, s: &mut Sample, buf: &mut Option<ArraySample>) -> anyhow::Result<bool> {
         match self {
             Input::Mcap(r) => {
-                let a = buf.get_or_insert_with(|| ArraySample {
-                    time_s: 0.0,
-                    stamp_ns: 0,
-                    readings_mps2: Vec::new(),
-                    saturated: Vec::new(),
-                    gyro_truth_b: None,
-                    gyro_saturated: false,
-                });
+                let a = buf.get_or_insert_with(ArraySample::default);
                 // Hand the previous readings buffer to the reader and take
                 // it back filled (at the end `a` is unchanged: `s` is too).
                 std::mem::swap(&mut a.readings_mps2, &mut s.readings);

@@ -34,6 +34,19 @@ pub struct ImuTopic {
     pub imu: ImuTriad,
 }
 
+impl ImuTopic {
+    /// From the file forms: a position and the rotation's rows (validated later).
+    fn new(topic: &str, position_m: [f64; 3], array_from_sensor: &[[f64; 3]; 3]) -> Self {
+        ImuTopic {
+            topic: topic.to_owned(),
+            imu: ImuTriad {
+                position_m: Vector3::from(position_m),
+                array_from_sensor: Matrix3::from_fn(|r, c| array_from_sensor[r][c]),
+            },
+        }
+    }
+}
+
 /// A parsed, validated geometry file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GeometryFile {
@@ -156,17 +169,7 @@ impl GeometryFile {
                 .map_err(|err| gerr(origin, format!("{what}: {err}")))?;
             elements.push(el);
         }
-        let imus = repr
-            .imu
-            .iter()
-            .map(|m| ImuTopic {
-                topic: m.topic.clone(),
-                imu: ImuTriad {
-                    position_m: Vector3::from(m.position_m),
-                    array_from_sensor: Matrix3::from_fn(|r, c| m.array_from_sensor[r][c]),
-                },
-            })
-            .collect();
+        let imus = repr.imu.iter().map(|m| ImuTopic::new(&m.topic, m.position_m, &m.array_from_sensor)).collect();
         Self::build(
             origin,
             elements,
@@ -316,17 +319,7 @@ impl GeometryFile {
     pub fn from_mimu_json(json: &str, origin: &Path) -> Result<Self, ReplayError> {
         let m: MimuJson =
             serde_json::from_str(json).map_err(|e| gerr(origin, format!("{MIMU_METADATA_NAME} JSON: {e}")))?;
-        let imus = m
-            .imus
-            .iter()
-            .map(|i| ImuTopic {
-                topic: i.topic.clone(),
-                imu: ImuTriad {
-                    position_m: Vector3::from(i.position_m),
-                    array_from_sensor: Matrix3::from_fn(|r, c| i.array_from_sensor[r][c]),
-                },
-            })
-            .collect();
+        let imus = m.imus.iter().map(|i| ImuTopic::new(&i.topic, i.position_m, &i.array_from_sensor)).collect();
         Self::build(origin, Vec::new(), imus, None, None, None, m.gyro_range_dps.map(f64::to_radians), m.description)
     }
 

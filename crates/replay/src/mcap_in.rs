@@ -93,8 +93,9 @@ impl ReaderOptions {
     }
 }
 
-/// One sampling instant of the whole array.
-#[derive(Debug, Clone, PartialEq)]
+/// One sampling instant of the whole array (`Default`: an empty buffer to
+/// pass to [`ArrayLogReader::next_sample_into`]).
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct ArraySample {
     /// `header.stamp` of the group's first message, s.
     pub time_s: f64,
@@ -292,14 +293,7 @@ impl ArrayLogReader {
 
     /// The next sample, `None` at the end of the file.
     pub fn next_sample(&mut self) -> Result<Option<ArraySample>, ReplayError> {
-        let mut s = ArraySample {
-            time_s: 0.0,
-            stamp_ns: 0,
-            readings_mps2: Vec::new(),
-            saturated: Vec::new(),
-            gyro_truth_b: None,
-            gyro_saturated: false,
-        };
+        let mut s = ArraySample::default();
         Ok(self.next_sample_into(&mut s)?.then_some(s))
     }
 

@@ -6,7 +6,7 @@ use crate::geometry_file::GeometryFile;
 use crate::ros2::RosMessage;
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::BufWriter;
 use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
 
@@ -66,15 +66,12 @@ impl std::fmt::Debug for McapOut {
 impl McapOut {
     /// Start writing `path` (profile `ros2`, zstd chunks of about 1 MiB).
     pub fn create(path: &Path) -> Result<Self, ReplayError> {
-        let mut name = path.file_name().unwrap_or_default().to_os_string();
-        name.push(".partial");
-        let temp_path = path.with_file_name(name);
-        let file = File::create(&temp_path).map_err(|source| ReplayError::Io { path: temp_path.clone(), source })?;
+        let (temp_path, file) = crate::output::create_partial(path)?;
         let writer = mcap::WriteOptions::new()
             .profile("ros2")
             .library(concat!("abins-replay/", env!("CARGO_PKG_VERSION")))
             .compression(Some(mcap::Compression::Zstd))
-            .create(BufWriter::new(file))
+            .create(file)
             .map_err(|e| ReplayError::Mcap { path: temp_path.clone(), message: error_chain(&e) })?;
         Ok(McapOut {
             final_path: path.to_owned(),
@@ -182,17 +179,7 @@ impl McapOut {
     pub fn finish(mut self) -> Result<(), ReplayError> {
         let mut writer = self.writer.take().expect("finish once");
         writer.finish().map_err(|e| self.mcap_err(e))?;
-        let io = |path: &Path| {
-            let path = path.to_owned();
-            move |source| ReplayError::Io { path, source }
-        };
-        let mut buf = writer.into_inner();
-        buf.flush().map_err(io(&self.temp_path))?;
-        let file =
-            buf.into_inner().map_err(|e| ReplayError::Io { path: self.temp_path.clone(), source: e.into_error() })?;
-        file.sync_all().map_err(io(&self.temp_path))?;
-        std::fs::rename(&self.temp_path, &self.final_path).map_err(io(&self.final_path))?;
-        Ok(())
+        crate::output::commit_partial(writer.into_inner(), &self.temp_path, &self.final_path)
     }
 }
 

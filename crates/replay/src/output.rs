@@ -2,8 +2,33 @@
 
 use crate::error::ReplayError;
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::BufWriter;
 use std::path::{Path, PathBuf};
+
+/// `<name>.partial` next to `path`: where an output is written until complete.
+pub(crate) fn partial_path(path: &Path) -> PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".partial");
+    path.with_file_name(name)
+}
+
+/// Create the partial file for `path`.
+pub(crate) fn create_partial(path: &Path) -> Result<(PathBuf, BufWriter<File>), ReplayError> {
+    let temp_path = partial_path(path);
+    let file = File::create(&temp_path).map_err(|source| ReplayError::Io { path: temp_path.clone(), source })?;
+    Ok((temp_path, BufWriter::new(file)))
+}
+
+/// Flush and sync `w` (writing `temp_path`), then rename it to `final_path`.
+pub(crate) fn commit_partial(w: BufWriter<File>, temp_path: &Path, final_path: &Path) -> Result<(), ReplayError> {
+    let io = |path: &Path| {
+        let path = path.to_owned();
+        move |source| ReplayError::Io { path, source }
+    };
+    let file = w.into_inner().map_err(|e| ReplayError::Io { path: temp_path.to_owned(), source: e.into_error() })?;
+    file.sync_all().map_err(io(temp_path))?;
+    std::fs::rename(temp_path, final_path).map_err(io(final_path))
+}
 
 /// A file written to `<name>.partial` and renamed to `<name>` by
 /// [`AtomicFile::commit`]. Dropped without commit, the partial file is
@@ -18,11 +43,8 @@ pub struct AtomicFile {
 impl AtomicFile {
     /// Create the temporary file next to `path`.
     pub fn create(path: &Path) -> Result<Self, ReplayError> {
-        let mut name = path.file_name().unwrap_or_default().to_os_string();
-        name.push(".partial");
-        let temp_path = path.with_file_name(name);
-        let file = File::create(&temp_path).map_err(|source| ReplayError::Io { path: temp_path.clone(), source })?;
-        Ok(AtomicFile { final_path: path.to_owned(), temp_path, writer: Some(BufWriter::new(file)) })
+        let (temp_path, writer) = create_partial(path)?;
+        Ok(AtomicFile { final_path: path.to_owned(), temp_path, writer: Some(writer) })
     }
 
     /// The writer for the content.
@@ -32,17 +54,8 @@ impl AtomicFile {
 
     /// Flush, sync and rename to the final name.
     pub fn commit(mut self) -> Result<(), ReplayError> {
-        let io = |path: &Path| {
-            let path = path.to_owned();
-            move |source| ReplayError::Io { path, source }
-        };
-        let mut w = self.writer.take().expect("commit once");
-        w.flush().map_err(io(&self.temp_path))?;
-        let file =
-            w.into_inner().map_err(|e| ReplayError::Io { path: self.temp_path.clone(), source: e.into_error() })?;
-        file.sync_all().map_err(io(&self.temp_path))?;
-        std::fs::rename(&self.temp_path, &self.final_path).map_err(io(&self.final_path))?;
-        Ok(())
+        let w = self.writer.take().expect("commit once");
+        commit_partial(w, &self.temp_path, &self.final_path)
     }
 }
 
