@@ -1,26 +1,9 @@
 //! End-to-end tests of the `abins` binary.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn abins(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_abins")).args(args).output().expect("run abins")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("abins-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use common::{abins, scratch, stderr, stdout};
+use std::path::Path;
 
 /// The paper's Table 1 (ρ = 0.1 m), as published (SPEC §4).
 #[allow(clippy::approx_constant)] // 3.14 deg/s is the paper's number, not π

@@ -4,69 +4,16 @@
 //! or fail with an error naming the file; never panic; and on failure leave
 //! nothing under the final output names.
 
-use abins_replay::ros2::{AccelerometerArray, Header, Imu};
-use abins_replay::{GeometryFile, McapOut};
-use std::path::{Path, PathBuf};
+mod common;
+
+use common::{Msg, scratch, spin_messages, summary, write_log as write};
+use std::path::Path;
 use std::process::Command;
 
 const SAMPLES: usize = 2000;
 
-fn fixture() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/geometry/six_radial_rho0.1.toml")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("abins-failure-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-/// One message of the log before it is written.
-#[derive(Clone)]
-struct Msg {
-    array: bool,
-    t_ns: i64,
-    readings: Vec<f64>,
-}
-
 fn clean_messages() -> Vec<Msg> {
-    let mut v = Vec::new();
-    for k in 0..SAMPLES {
-        let t_ns = k as i64 * 1_000_000;
-        let x = (k as f64 * 0.13).sin() * 1e-3;
-        v.push(Msg { array: true, t_ns, readings: vec![-40.0 + x, -40.0, -9.8, -40.0 - x, -40.0, 9.8] });
-        v.push(Msg { array: false, t_ns, readings: vec![] });
-    }
-    v
-}
-
-fn write(path: &Path, msgs: &[Msg]) {
-    let geometry = GeometryFile::load(&fixture()).unwrap();
-    let mut out = McapOut::create(path).unwrap();
-    let array = out.channel::<AccelerometerArray>("/accel_array").unwrap();
-    let gyro = out.channel::<Imu>("/abins/truth/imu").unwrap();
-    out.geometry(&geometry).unwrap();
-    for m in msgs {
-        let t = m.t_ns as f64 * 1e-9;
-        let log_ns = m.t_ns.max(0) as u64;
-        if m.array {
-            let msg = AccelerometerArray {
-                header: Header::at(t, "array"),
-                specific_force: m.readings.clone(),
-                saturated: vec![],
-            };
-            out.write_ns(&array, log_ns, &msg).unwrap();
-        } else {
-            let g = Imu {
-                header: Header::at(t, "array"),
-                angular_velocity: nalgebra::Vector3::new(0.0, 0.0, 20.0),
-                ..Default::default()
-            };
-            out.write_ns(&gyro, log_ns, &g).unwrap();
-        }
-    }
-    out.finish().unwrap();
+    spin_messages(SAMPLES)
 }
 
 /// Replay `log`; check the invariants; return the summary if it succeeded.
@@ -83,8 +30,7 @@ fn check(log: &Path, dir: &Path, case: &str) -> Option<serde_json::Value> {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!err.contains("panicked"), "{case}: {err}");
     if o.status.success() {
-        let summary: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(report.join("summary.json")).unwrap()).unwrap();
+        let summary = summary(&report);
         let read = summary["samples_read"].as_u64().unwrap();
         assert!(read as usize <= SAMPLES, "{case}: {read} samples reported from {SAMPLES} written");
         assert!(out.is_file(), "{case}: success without the output MCAP");
@@ -176,10 +122,7 @@ fn regress_dropped_duplicated_reordered_and_nan_messages() {
         println!("{name}: {}", if ok { "replayed, damage counted" } else { "refused" });
         if *name == "drop" || *name == "nan" {
             assert!(ok, "{name}: skippable damage must not stop the replay");
-            let summary: serde_json::Value = serde_json::from_str(
-                &std::fs::read_to_string(dir.join(format!("{name}.report/summary.json"))).unwrap(),
-            )
-            .unwrap();
+            let summary = summary(&dir.join(format!("{name}.report")));
             let skipped: u64 =
                 summary["reader"]["skipped"].as_object().unwrap().values().map(|v| v.as_u64().unwrap()).sum();
             assert!(skipped > 0, "{name}: damage not counted: {summary}");

@@ -1,32 +1,9 @@
 //! End-to-end: `abins simulate` → `abins replay`, and replay of damaged logs.
 
-use abins_replay::ros2::{AccelerometerArray, Header, Imu};
-use abins_replay::{GeometryFile, McapOut};
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn abins(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_abins")).args(args).output().expect("run abins")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("abins-replay-e2e-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn fixture(name: &str) -> String {
-    format!("{}/fixtures/geometry/{name}", env!("CARGO_MANIFEST_DIR"))
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+use common::{abins, arg as s, fixture, scratch, stderr, summary, write_array_log};
+use std::path::Path;
 
 /// Column `name` of a CSV with a header row (empty fields are NaN).
 fn csv_columns(path: &Path, names: &[&str]) -> Vec<Vec<f64>> {
@@ -106,8 +83,7 @@ fn val_simulate_then_replay_stays_within_the_error_model() {
     }
     assert!(checked > 10_000, "only {checked} components checked");
 
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(report.join("summary.json")).unwrap()).unwrap();
+    let summary = summary(&report);
     let gyro_att = summary["comparison"]["gyro_vs_truth"]["attitude_deg"]["max"].as_f64().unwrap();
     let gyro_pos = summary["comparison"]["gyro_vs_truth"]["horizontal_m"]["max"].as_f64().unwrap();
     // Ideal gyro at 500 Hz on a 300 deg/s tumble: the chain's own error is
@@ -117,40 +93,6 @@ fn val_simulate_then_replay_stays_within_the_error_model() {
     assert!(gyro_pos < 5.0, "gyro chain position error {gyro_pos} m");
     assert_eq!(summary["samples_read"].as_u64(), Some(5001));
     std::fs::remove_dir_all(&dir).unwrap();
-}
-
-/// Write a six-radial array log with `n` samples through the library,
-/// letting `edit` change any sample (time in ns, readings).
-fn write_array_log(path: &Path, n: usize, mut edit: impl FnMut(usize, &mut i64, &mut Vec<f64>)) {
-    let geometry = GeometryFile::load(Path::new(&fixture("six_radial_rho0.1.toml"))).unwrap();
-    let mut out = McapOut::create(path).unwrap();
-    let array = out.channel::<AccelerometerArray>("/accel_array").unwrap();
-    let gyro = out.channel::<Imu>("/abins/truth/imu").unwrap();
-    out.geometry(&geometry).unwrap();
-    // A small LCG for reading noise, so the chunks do not compress to
-    // nothing and dominate the file (the corruption test relies on it).
-    let mut state = 0x2545_f491_4f6c_dd1du64;
-    let mut noise = move || {
-        state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-        ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 1e-3
-    };
-    for k in 0..n {
-        let mut t_ns = k as i64 * 1_000_000;
-        // Spin at 20 rad/s about z: centripetal -ρω² on the x and y sensors.
-        let c = -0.1 * 400.0;
-        let mut readings: Vec<f64> = [c, c, -9.8, c, c, 9.8].iter().map(|x| x + noise()).collect();
-        edit(k, &mut t_ns, &mut readings);
-        let t = t_ns as f64 * 1e-9;
-        let msg = AccelerometerArray { header: Header::at(t, "array"), specific_force: readings, saturated: vec![] };
-        out.write_ns(&array, t_ns as u64, &msg).unwrap();
-        let g = Imu {
-            header: Header::at(t, "array"),
-            angular_velocity: nalgebra::Vector3::new(0.0, 0.0, 20.0),
-            ..Default::default()
-        };
-        out.write_ns(&gyro, t_ns as u64, &g).unwrap();
-    }
-    out.finish().unwrap();
 }
 
 fn replay_fails(log: &Path, dir: &Path, what: &[&str]) {
@@ -243,8 +185,7 @@ fn regress_gaps_are_counted_and_warned() {
     let o = abins(&["replay", s(&log), "--quiet", "--lat", "10", "--lon", "20", "--report", s(&report)]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("gap"), "{}", stderr(&o));
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(report.join("summary.json")).unwrap()).unwrap();
+    let summary = summary(&report);
     assert_eq!(summary["gaps"]["count"].as_u64(), Some(1), "{summary}");
     assert!((summary["gaps"]["longest_s"].as_f64().unwrap() - 0.501).abs() < 1e-9);
     std::fs::remove_dir_all(&dir).unwrap();
@@ -265,8 +206,7 @@ fn regress_nan_readings_and_repeated_stamps_are_skipped_and_counted() {
     let report = dir.join("report");
     let o = abins(&["replay", s(&log), "--quiet", "--lat", "10", "--lon", "20", "--report", s(&report)]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(report.join("summary.json")).unwrap()).unwrap();
+    let summary = summary(&report);
     let skipped = &summary["reader"]["skipped"];
     assert_eq!(skipped["non_finite_reading"].as_u64(), Some(2), "{summary}");
     assert!(skipped["repeated_stamp"].as_u64().unwrap_or(0) >= 1, "{summary}");
@@ -332,7 +272,7 @@ fn regress_rest_is_reported_as_below_effective_use() {
     let o = abins(&["replay", s(&log), "--quiet", "--report", s(&report)]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = std::fs::read_to_string(report.join("summary.json")).unwrap();
-    let summary: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let summary = summary(&report);
     assert_eq!(summary["degraded"]["below_effective_use"].as_u64(), Some(501), "{summary}");
     assert!(!text.contains("NaN") && !text.contains("inf"), "{text}");
     std::fs::remove_dir_all(&dir).unwrap();
