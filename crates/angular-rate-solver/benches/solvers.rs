@@ -1,7 +1,7 @@
 //! Per-sample throughput of the solvers (report as samples/s).
 
 use abins_angular_rate::{ClosedFormSixRadial, LeastSquares, RateSolver, Recursive};
-use abins_sensor_model::{ArrayGeometry, SensingElement};
+use abins_sensor_model::ArrayGeometry;
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use nalgebra::Vector3;
 use rand::{SeedableRng, rngs::StdRng};
@@ -10,32 +10,6 @@ use std::hint::black_box;
 
 const BATCH: usize = 4096;
 const DT: f64 = 1e-3;
-
-fn six_radial(rho: f64) -> ArrayGeometry {
-    let els = (0..6)
-        .map(|i| {
-            let mut e = Vector3::zeros();
-            e[i % 3] = if i < 3 { 1.0 } else { -1.0 };
-            SensingElement { position_m: e * rho, axis: e }
-        })
-        .collect();
-    ArrayGeometry::try_new(els).unwrap()
-}
-
-fn cube_triads(h: f64) -> ArrayGeometry {
-    let mut els = Vec::new();
-    for i in 0..8 {
-        let p = Vector3::new(
-            if i & 1 == 0 { -h } else { h },
-            if i & 2 == 0 { -h } else { h },
-            if i & 4 == 0 { -h } else { h },
-        );
-        for k in 0..3 {
-            els.push(SensingElement { position_m: p, axis: Vector3::ith(k, 1.0) });
-        }
-    }
-    ArrayGeometry::try_new(els).unwrap()
-}
 
 /// A spinning motion sampled at 1 kHz with white noise, flattened.
 fn samples(g: &ArrayGeometry, sigma: f64) -> Vec<f64> {
@@ -82,7 +56,7 @@ fn bench_solver<S: RateSolver + Clone>(c: &mut Criterion, name: &str, solver: S,
 
 fn benches(c: &mut Criterion) {
     let prior = Vector3::new(30.0, 0.0, 2.6);
-    let g6 = six_radial(0.1);
+    let g6 = ArrayGeometry::six_radial(0.1).unwrap();
     let d6 = samples(&g6, 1e-3);
     let cf = ClosedFormSixRadial::builder(&g6).with_initial_rate(prior).build().unwrap();
     bench_solver(c, "closed_form_six_radial", cf.clone(), &d6);
@@ -91,7 +65,7 @@ fn benches(c: &mut Criterion) {
     let cfs = ClosedFormSixRadial::builder(&g6).with_initial_rate(Vector3::new(30.0, 5.0, -3.5)).build().unwrap();
     bench_solver(c, "closed_form_six_radial_steady", cfs, &d6s);
 
-    let g24 = cube_triads(0.03);
+    let g24 = ArrayGeometry::cube_corner_triads(0.03).unwrap();
     let d24 = samples(&g24, 1e-3);
     let lsq = LeastSquares::builder(&g24).with_initial_rate(prior).build().unwrap();
     bench_solver(c, "least_squares_24", lsq, &d24);
