@@ -2,8 +2,12 @@
 
 mod common;
 
-use common::{abins, arg as s, fixture, scratch, stderr, summary, write_array_log};
+use common::{abins, arg as s, fixture, scratch, simulate, stderr, summary, write_array_log};
 use std::path::Path;
+
+const TUMBLE: &str = "kind = \"tumbling\"\nduration_s = 10.0\n";
+const REST_12S: &str = "kind = \"stationary\"\nduration_s = 12.0\n";
+const REST_5S: &str = "kind = \"stationary\"\nduration_s = 5.0\n";
 
 /// Column `name` of a CSV with a header row (empty fields are NaN).
 fn csv_columns(path: &Path, names: &[&str]) -> Vec<Vec<f64>> {
@@ -31,25 +35,10 @@ fn val_simulate_then_replay_stays_within_the_error_model() {
     let dir = scratch("bounded");
     let (delta, rho) = (1e-3, 0.1);
     let q = 3.0 * delta / (2.0 * rho);
-    std::fs::write(dir.join("errors.toml"), format!("bounded_mps2 = {delta}\n")).unwrap();
-    std::fs::write(dir.join("tumble.toml"), "kind = \"tumbling\"\nduration_s = 10.0\n").unwrap();
+    let errors = dir.join("errors.toml");
+    std::fs::write(&errors, format!("bounded_mps2 = {delta}\n")).unwrap();
     let log = dir.join("log.mcap");
-    let o = abins(&[
-        "simulate",
-        "--scenario",
-        s(&dir.join("tumble.toml")),
-        "--geometry",
-        &fixture("six_radial_rho0.1.toml"),
-        "--rate",
-        "500",
-        "--errors",
-        s(&dir.join("errors.toml")),
-        "--gyro-errors",
-        "ideal",
-        "-o",
-        s(&log),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    simulate(&dir, TUMBLE, "six_radial_rho0.1.toml", "500", &["--errors", s(&errors), "--gyro-errors", "ideal"], &log);
     let report = dir.join("report");
     let o = abins(&[
         "replay",
@@ -220,24 +209,8 @@ fn regress_nan_readings_and_repeated_stamps_are_skipped_and_counted() {
 #[test]
 fn regress_calibrate_refuses_a_single_pose_and_writes_nothing() {
     let dir = scratch("calibrate");
-    std::fs::write(dir.join("rest.toml"), "kind = \"stationary\"\nduration_s = 12.0\n").unwrap();
     let log = dir.join("rest.mcap");
-    let o = abins(&[
-        "simulate",
-        "--scenario",
-        s(&dir.join("rest.toml")),
-        "--geometry",
-        &fixture("mimu4444.toml"),
-        "--rate",
-        "62.5",
-        "--errors",
-        "mems",
-        "--gyro-errors",
-        "mems",
-        "-o",
-        s(&log),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    simulate(&dir, REST_12S, "mimu4444.toml", "62.5", &["--errors", "mems", "--gyro-errors", "mems"], &log);
     let cal = dir.join("cal.toml");
     let o = abins(&["calibrate", s(&log), "-o", s(&cal)]);
     assert!(!o.status.success());
@@ -254,20 +227,8 @@ fn regress_calibrate_refuses_a_single_pose_and_writes_nothing() {
 #[test]
 fn regress_rest_is_reported_as_below_effective_use() {
     let dir = scratch("rest");
-    std::fs::write(dir.join("rest.toml"), "kind = \"stationary\"\nduration_s = 5.0\n").unwrap();
     let log = dir.join("rest.mcap");
-    let o = abins(&[
-        "simulate",
-        "--scenario",
-        s(&dir.join("rest.toml")),
-        "--geometry",
-        &fixture("six_radial_rho0.1.toml"),
-        "--rate",
-        "100",
-        "-o",
-        s(&log),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    simulate(&dir, REST_5S, "six_radial_rho0.1.toml", "100", &[], &log);
     let report = dir.join("report");
     let o = abins(&["replay", s(&log), "--quiet", "--report", s(&report)]);
     assert!(o.status.success(), "{}", stderr(&o));

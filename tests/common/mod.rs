@@ -37,6 +37,20 @@ pub fn arg(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
+/// `abins simulate` of the scenario TOML `toml` (written to `dir`) through
+/// the geometry fixture `geometry` at `rate` Hz into `out`, with `extra`
+/// flags; asserts success.
+pub fn simulate(dir: &Path, toml: &str, geometry: &str, rate: &str, extra: &[&str], out: &Path) {
+    let scenario = dir.join("scenario.toml");
+    std::fs::write(&scenario, toml).unwrap();
+    let fixture = fixture(geometry);
+    let mut args =
+        vec!["simulate", "--scenario", arg(&scenario), "--geometry", &fixture, "--rate", rate, "-o", arg(out)];
+    args.extend_from_slice(extra);
+    let o = abins(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
 /// The `summary.json` of a report directory.
 pub fn summary(report: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(report.join("summary.json")).unwrap()).unwrap()
