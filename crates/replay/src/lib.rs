@@ -8,6 +8,7 @@ mod csv_imu;
 mod csv_nav;
 mod error;
 mod geometry_file;
+mod mcap_guard;
 mod mcap_in;
 mod mcap_info;
 mod mcap_out;

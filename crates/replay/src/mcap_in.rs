@@ -464,8 +464,7 @@ impl State {
             }
             return Ok(());
         }
-        let record = mcap::parse_record(opcode, data)
-            .map_err(|e| ReplayError::Mcap { path: self.path.clone(), message: error_chain(&e) })?;
+        let record = crate::mcap_guard::parse_record(&self.path, opcode, data)?;
         match record {
             Record::Schema { header, .. } => {
                 self.schemas.insert(header.id, (header.name, header.encoding));

@@ -6,7 +6,7 @@ use crate::error::ReplayError;
 use crate::geometry_file::GeometryFile;
 use crate::mcap_out::error_chain;
 use mcap::records::{Record, op};
-use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions, SummaryReadEvent, SummaryReader};
+use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -110,7 +110,7 @@ pub fn mcap_info(path: &Path) -> Result<McapSummary, ReplayError> {
     // Header record right after the 8-byte magic.
     let (opcode, body) = record_at(&mut file, path, 8, size)?;
     if opcode == op::HEADER
-        && let Record::Header(h) = mcap::parse_record(opcode, &body).map_err(|e| mcap_err(path, &e))?
+        && let Record::Header(h) = crate::mcap_guard::parse_record(path, opcode, &body)?
     {
         out.profile = h.profile;
         out.library = h.library;
@@ -128,28 +128,26 @@ pub fn mcap_info(path: &Path) -> Result<McapSummary, ReplayError> {
             out.end_time_s = Some(stats.message_end_time as f64 * 1e-9);
         }
         let span = stats.message_end_time.saturating_sub(stats.message_start_time) as f64 * 1e-9;
-        let mut ids: Vec<_> = summary.channels.keys().copied().collect();
-        ids.sort_unstable();
-        for id in ids {
-            let ch = &summary.channels[&id];
-            let count = stats.channel_message_counts.get(&id).copied().unwrap_or(0);
+        for (id, (topic, schema_id, message_encoding)) in &summary.channels {
+            let count = stats.channel_message_counts.get(id).copied().unwrap_or(0);
+            let (schema_name, schema_encoding) = summary.schemas.get(schema_id).cloned().unwrap_or_default();
             out.topics.push(TopicSummary {
-                topic: ch.topic.clone(),
-                schema_name: ch.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default(),
-                schema_encoding: ch.schema.as_ref().map(|s| s.encoding.clone()).unwrap_or_default(),
-                message_encoding: ch.message_encoding.clone(),
+                topic: topic.clone(),
+                schema_name,
+                schema_encoding,
+                message_encoding: message_encoding.clone(),
                 message_count: count,
                 mean_rate_hz: (count > 1 && span > 0.0).then(|| (count - 1) as f64 / span),
             });
         }
-        for index in &summary.metadata_indexes {
-            let (opcode, body) = record_at(&mut file, path, index.offset, size)?;
-            match mcap::parse_record(opcode, &body).map_err(|e| mcap_err(path, &e))? {
+        for (offset, name) in &summary.metadata_indexes {
+            let (opcode, body) = record_at(&mut file, path, *offset, size)?;
+            match crate::mcap_guard::parse_record(path, opcode, &body)? {
                 Record::Metadata(m) => metadata.push((m.name, m.metadata)),
                 _ => {
                     return Err(ReplayError::Mcap {
                         path: path.to_owned(),
-                        message: format!("metadata index {} points to another record type", index.name),
+                        message: format!("metadata index {name} points to another record type"),
                     });
                 }
             }
@@ -177,23 +175,76 @@ pub fn geometry_from_mcap(path: &Path) -> Result<Option<GeometryFile>, ReplayErr
     Ok(mcap_info(path)?.geometry)
 }
 
-fn read_summary(file: &mut File, path: &Path, size: u64) -> Result<Option<mcap::Summary>, ReplayError> {
-    let mut reader = SummaryReader::new_with_options(
-        mcap::sans_io::SummaryReaderOptions::default().with_file_size(size).with_record_length_limit(64 << 20),
-    );
-    while let Some(event) = reader.next_event() {
-        match event.map_err(|e| mcap_err(path, &e))? {
-            SummaryReadEvent::ReadRequest(need) => {
-                let n = file.read(reader.insert(need)).map_err(io_err(path))?;
-                reader.notify_read(n);
-            }
-            SummaryReadEvent::SeekRequest(to) => {
-                let pos = file.seek(to).map_err(io_err(path))?;
-                reader.notify_seeked(pos);
-            }
+/// The parts of the summary section `mcap_info` uses.
+#[derive(Default)]
+struct SummarySection {
+    /// Schema id -> (name, encoding).
+    schemas: BTreeMap<u16, (String, String)>,
+    /// Channel id -> (topic, schema id, message encoding).
+    channels: BTreeMap<u16, (String, u16, String)>,
+    stats: Option<mcap::records::Statistics>,
+    /// (offset of the metadata record, its name).
+    metadata_indexes: Vec<(u64, String)>,
+}
+
+/// Footer record: opcode, u64 length, summary_start, summary_offset_start, summary_crc.
+const FOOTER_RECORD_LEN: u64 = 1 + 8 + 20;
+/// Largest summary section read into memory (ours are a few kilobytes).
+const MAX_SUMMARY_BYTES: u64 = 64 << 20;
+
+/// Read the summary section through the footer, its CRC checked where the
+/// writer set one, every record length-checked before parsing
+/// (`mcap_guard`); `None` when the file has no summary.
+fn read_summary(file: &mut File, path: &Path, size: u64) -> Result<Option<SummarySection>, ReplayError> {
+    let bad = |what: String| ReplayError::Mcap { path: path.to_owned(), message: format!("summary section: {what}") };
+    let Some(footer_at) = size.checked_sub(8 + FOOTER_RECORD_LEN).filter(|&at| at >= 8) else { return Ok(None) };
+    let (opcode, footer_body) = record_at(file, path, footer_at, size)?;
+    let Record::Footer(footer) = crate::mcap_guard::parse_record(path, opcode, &footer_body)? else {
+        return Err(bad(format!("no footer record at byte {footer_at}")));
+    };
+    if footer.summary_start == 0 {
+        return Ok(None);
+    }
+    if !(8..=footer_at).contains(&footer.summary_start) || footer_at - footer.summary_start > MAX_SUMMARY_BYTES {
+        return Err(bad(format!("starts at byte {}, footer at byte {footer_at}", footer.summary_start)));
+    }
+    let mut bytes = vec![0u8; (footer_at - footer.summary_start) as usize];
+    file.seek(SeekFrom::Start(footer.summary_start)).map_err(io_err(path))?;
+    file.read_exact(&mut bytes).map_err(io_err(path))?;
+    if footer.summary_crc != 0 {
+        // The CRC covers the summary and the footer record up to the CRC field.
+        let mut crc = crc32fast::Hasher::new();
+        crc.update(&bytes);
+        crc.update(&[op::FOOTER]);
+        crc.update(&20u64.to_le_bytes());
+        crc.update(&footer_body[..16]);
+        if crc.finalize() != footer.summary_crc {
+            return Err(bad("CRC mismatch".to_owned()));
         }
     }
-    Ok(reader.finish())
+    let mut out = SummarySection::default();
+    let mut at = 0usize;
+    while at < bytes.len() {
+        let Some(head) = bytes.get(at..at + 9) else { return Err(bad(format!("record at byte {at} cut short"))) };
+        let len = u64::from_le_bytes(head[1..9].try_into().expect("8 bytes"));
+        let body_at = at + 9;
+        let Some(body) = usize::try_from(len).ok().and_then(|n| bytes.get(body_at..body_at.checked_add(n)?)) else {
+            return Err(bad(format!("record at byte {at} runs past the section")));
+        };
+        match crate::mcap_guard::parse_record(path, head[0], body)? {
+            Record::Schema { header, .. } => {
+                out.schemas.insert(header.id, (header.name, header.encoding));
+            }
+            Record::Channel(ch) => {
+                out.channels.insert(ch.id, (ch.topic, ch.schema_id, ch.message_encoding));
+            }
+            Record::Statistics(s) => out.stats = Some(s),
+            Record::MetadataIndex(m) => out.metadata_indexes.push((m.offset, m.name)),
+            _ => {}
+        }
+        at = body_at + body.len();
+    }
+    Ok(Some(out))
 }
 
 fn scan(
@@ -226,7 +277,7 @@ fn scan(
                 if past_data_end {
                     continue;
                 }
-                match mcap::parse_record(opcode, data).map_err(|e| mcap_err(path, &e))? {
+                match crate::mcap_guard::parse_record(path, opcode, data)? {
                     Record::Schema { header, .. } => {
                         schemas.insert(header.id, (header.name, header.encoding));
                     }
