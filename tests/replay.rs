@@ -238,3 +238,74 @@ fn regress_rest_is_reported_as_below_effective_use() {
     assert!(!text.contains("NaN") && !text.contains("inf"), "{text}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Every number in a summary is finite (JSON has no NaN: serde writes
+/// `null`, so a `null` where a number belongs fails too).
+fn assert_all_finite(v: &serde_json::Value, at: &str) {
+    match v {
+        serde_json::Value::Number(n) => assert!(n.as_f64().is_some_and(f64::is_finite), "{at}: {n}"),
+        serde_json::Value::Array(a) => {
+            a.iter().enumerate().for_each(|(i, x)| assert_all_finite(x, &format!("{at}[{i}]")))
+        }
+        serde_json::Value::Object(o) => o.iter().for_each(|(k, x)| assert_all_finite(x, &format!("{at}.{k}"))),
+        _ => {}
+    }
+}
+
+/// Accelerometers clipped at a ±5 m/s² range (gravity alone exceeds it):
+/// replay counts the samples with a saturated reading in `degraded`, says
+/// so, and every number it reports stays finite.
+#[test]
+fn regress_saturated_accelerometers_are_counted_as_degraded() {
+    let dir = scratch("saturated");
+    let errors = dir.join("errors.toml");
+    std::fs::write(&errors, "range_mps2 = 5.0\n").unwrap();
+    let log = dir.join("sat.mcap");
+    simulate(&dir, TUMBLE, "six_radial_rho0.1.toml", "200", &["--errors", s(&errors)], &log);
+    let report = dir.join("report");
+    let o = abins(&["replay", s(&log), "--quiet", "--report", s(&report)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("saturated accelerometer reading"));
+    let summary = summary(&report);
+    let saturated = summary["degraded"]["accel_saturated"].as_u64().unwrap();
+    let read = summary["samples_read"].as_u64().unwrap();
+    assert!(saturated > read / 2 && saturated <= read, "{saturated} of {read}: {summary}");
+    assert_all_finite(&summary["comparison"], "comparison");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A day-long hole in a 1 kHz log is two recordings, not one: replay
+/// refuses it with a message naming the gap and leaves no report, rather
+/// than integrating across it into nonsense (it did: the accelerometric
+/// chain reached a latitude of -4e13 deg). Raised `--max-gap` lets it
+/// through, and then every reported number is finite or the chain stops
+/// with a clear error.
+#[test]
+fn regress_a_huge_gap_is_refused_by_name() {
+    let dir = scratch("hugegap");
+    let log = dir.join("gap.mcap");
+    write_array_log(&log, 300, |k, t, _| {
+        if k >= 150 {
+            *t += 86_400_000_000_000; // one day missing after sample 149
+        }
+    });
+    let report = dir.join("report");
+    let o = abins(&["replay", s(&log), "--quiet", "--lat", "10", "--lon", "20", "--report", s(&report)]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(err.contains("gap.mcap") && err.contains("86400.001 s gap") && err.contains("--max-gap"), "{err}");
+    assert!(!report.join("summary.json").exists());
+    // A 2 s gap with --max-gap 10 is integrated across, counted, and finite.
+    write_array_log(&log, 300, |k, t, _| {
+        if k >= 150 {
+            *t += 2_000_000_000;
+        }
+    });
+    let o =
+        abins(&["replay", s(&log), "--quiet", "--max-gap", "10", "--lat", "10", "--lon", "20", "--report", s(&report)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary = summary(&report);
+    assert_eq!(summary["gaps"]["count"].as_u64(), Some(1), "{summary}");
+    assert_all_finite(&summary, "summary");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -108,6 +108,7 @@ fn accelerometric(out_dir: &Path) -> anyhow::Result<()> {
             out: Some(out_dir.join(format!("replay_{grade}.mcap"))),
             report: Some(out_dir.join(format!("report_{grade}"))),
             calibration: None,
+            max_gap: 60.0,
             quiet: true,
         };
         let summary = replay::replay(&args)?;

@@ -54,6 +54,10 @@ pub struct Args {
     /// and to the gyro truth.
     #[arg(long, value_name = "CALIB.toml")]
     pub calibration: Option<PathBuf>,
+    /// Longest time gap the chains integrate across, s; a longer one is an
+    /// error (a log with an hour-long hole is two recordings: split it).
+    #[arg(long, value_name = "SECONDS", default_value_t = 60.0)]
+    pub max_gap: f64,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -73,8 +77,9 @@ pub struct Summary {
     reader: Option<ReplayStats>,
     /// Samples whose gyro truth was saturated (kept out of the rate statistics).
     gyro_saturated_samples: u64,
-    /// Samples the solver flagged as degraded (SPEC §4, §8): below the limit
-    /// of effective use, sign ambiguous, a squared rate clamped at zero.
+    /// Degraded samples: a saturated accelerometer reading, or what the
+    /// solver flagged (SPEC §4, §8): below the limit of effective use, sign
+    /// ambiguous, a squared rate clamped at zero.
     degraded: Degraded,
     /// Relative rate error of the accelerometric solution against the gyro
     /// truth, per band of true rate (gyro-saturated samples left out).
@@ -120,6 +125,9 @@ impl Calibrator {
 /// Counts of the solver's quality flags.
 #[derive(Debug, Default, Serialize)]
 pub struct Degraded {
+    /// Samples in which some accelerometer reading was flagged saturated
+    /// (clipped at its range): the solver's input, and so its ω, is wrong.
+    accel_saturated: u64,
     below_effective_use: u64,
     sign_ambiguous: u64,
     negative_square_clamped: u64,
@@ -145,6 +153,8 @@ struct Sample {
     readings: Vec<f64>,
     gyro_b: Option<Vector3<f64>>,
     gyro_saturated: bool,
+    /// Some accelerometer reading is flagged saturated.
+    accel_saturated: bool,
 }
 
 /// Samples between progress-bar updates: an update per sample costs more
@@ -160,7 +170,8 @@ enum Input {
 
 impl Input {
     fn next(&mut self) -> anyhow::Result<Option<Sample>> {
-        let mut s = Sample { time_s: 0.0, readings: Vec::new(), gyro_b: None, gyro_saturated: false };
+        let mut s =
+            Sample { time_s: 0.0, readings: Vec::new(), gyro_b: None, gyro_saturated: false, accel_saturated: false };
         Ok(self.next_into(&mut s, &mut None)?.then_some(s))
     }
 
@@ -181,6 +192,7 @@ impl Input {
                 s.time_s = a.time_s;
                 s.gyro_b = a.gyro_truth_b;
                 s.gyro_saturated = a.gyro_saturated;
+                s.accel_saturated = a.saturated.contains(&true);
                 Ok(true)
             }
             Input::Csv(r) => Ok(match r.next_row()? {
@@ -190,6 +202,7 @@ impl Input {
                         readings: row.readings_mps2,
                         gyro_b: row.gyro_b,
                         gyro_saturated: false,
+                        accel_saturated: false,
                     };
                     true
                 }
@@ -368,6 +381,15 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
             let dt = s.time_s - last_time_s;
             shortest_dt = shortest_dt.min(dt);
             if dt > GAP_FACTOR * shortest_dt {
+                if !(dt <= a.max_gap) {
+                    anyhow::bail!(
+                        "{}: {dt} s gap before t = {} s is longer than --max-gap {} s: the chains cannot \
+                         integrate across it; split the log there or raise --max-gap",
+                        a.input.display(),
+                        s.time_s,
+                        a.max_gap
+                    );
+                }
                 if gaps.count == 0 {
                     eprintln!(
                         "warning: {}: {dt:.6} s gap before t = {} s ({}x the sample interval); integrating across it",
@@ -390,6 +412,7 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         last_time_s = t;
         let w = step.solution.omega_ib_b;
         let flags = step.solution.quality.flags;
+        degraded.accel_saturated += u64::from(s.accel_saturated);
         degraded.below_effective_use += u64::from(flags.below_effective_use);
         degraded.sign_ambiguous += u64::from(flags.sign_ambiguous);
         degraded.negative_square_clamped += u64::from(flags.negative_square_clamped);
@@ -496,6 +519,12 @@ pub fn print_summary(s: &Summary) {
         s.elements,
         s.solver
     );
+    if s.degraded.accel_saturated > 0 {
+        println!(
+            "{} of {} samples have a saturated accelerometer reading: their rates are wrong",
+            s.degraded.accel_saturated, s.samples_read
+        );
+    }
     if s.degraded.below_effective_use > 0 {
         println!(
             "{} of {} samples below the limit of effective use (SPEC §4): their rates are not resolved",

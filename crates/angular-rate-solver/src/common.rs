@@ -2,7 +2,17 @@
 
 use crate::SolverError;
 
-/// Validate one sample's inputs (count, finiteness, dt).
+/// Largest reading magnitude a solver accepts, m/s² (10⁸ g): far beyond
+/// any accelerometer's range, so a larger value is corrupt data, and small
+/// enough that no product the solvers form can overflow.
+pub const MAX_READING_MPS2: f64 = 1e9;
+
+/// Range of time steps a solver accepts, s: 1 ns (the resolution of ROS
+/// stamps) to about 30 years. Outside it, 1/Δt or ε Δt overflow.
+pub const DT_RANGE_S: (f64, f64) = (1e-9, 1e9);
+
+/// Validate one sample's inputs (count, finite readings within
+/// [`MAX_READING_MPS2`], Δt within [`DT_RANGE_S`]).
 #[inline(always)]
 pub(crate) fn check_sample(readings: &[f64], expected: usize, dt_s: f64) -> Result<(), SolverError> {
     if readings.len() != expected {
@@ -12,17 +22,22 @@ pub(crate) fn check_sample(readings: &[f64], expected: usize, dt_s: f64) -> Resu
     if !(dt_s > 0.0 && dt_s.is_finite()) {
         return Err(SolverError::NonPositiveDt { dt_s });
     }
-    // One pass, no early exit on the good path: `a · 0` is NaN exactly for
-    // a non-finite `a`, so the sum is NaN iff some reading is not finite;
-    // the index is looked for only on the error path.
-    let mut acc = 0.0f64;
-    for &a in readings {
-        acc += a * 0.0;
+    if !(DT_RANGE_S.0..=DT_RANGE_S.1).contains(&dt_s) {
+        return Err(SolverError::TimeStepOutOfRange { dt_s, range_s: DT_RANGE_S });
     }
-    if acc.is_nan()
-        && let Some((index, &value)) = readings.iter().enumerate().find(|(_, a)| !a.is_finite())
-    {
-        return Err(SolverError::NonFiniteReading { index, value });
+    // One pass, no early exit on the good path: `|a| <= MAX` is false for
+    // NaN, infinity and out-of-range values alike; the index is looked for
+    // only on the error path.
+    let mut ok = true;
+    for &a in readings {
+        ok &= a.abs() <= MAX_READING_MPS2;
+    }
+    if !ok && let Some((index, &value)) = readings.iter().enumerate().find(|(_, a)| !(a.abs() <= MAX_READING_MPS2)) {
+        return Err(if value.is_finite() {
+            SolverError::ReadingOutOfRange { index, value, limit: MAX_READING_MPS2 }
+        } else {
+            SolverError::NonFiniteReading { index, value }
+        });
     }
     Ok(())
 }

@@ -41,8 +41,11 @@ use nalgebra::{DMatrix, Matrix3, Matrix3x6, SMatrix, SVector, Vector3};
 
 /// Unknowns of the linear model.
 const N_X: usize = 12;
-/// Relative singular-value threshold of the rank test (equilibrated).
-const RANK_TOL: f64 = 1e-9;
+/// Relative singular-value threshold of the rank test (whitened and
+/// column-equilibrated design). A geometry whose condition number exceeds
+/// 1e6 counts as rank deficient: its solution would amplify reading noise
+/// a million-fold (a triad array 1 nm out of plane over 4 cm gives 1e8).
+const RANK_TOL: f64 = 1e-6;
 
 type Vector12 = SVector<f64, N_X>;
 type Matrix6 = SMatrix<f64, 6, 6>;

@@ -14,6 +14,7 @@ pub mod least_squares;
 pub mod recursive;
 
 mod common;
+pub use common::{DT_RANGE_S, MAX_READING_MPS2};
 mod spd;
 
 pub use closed_form::{ClosedFormSixRadial, ClosedFormSixRadialBuilder};
@@ -133,6 +134,24 @@ pub enum SolverError {
     NonPositiveDt {
         /// The time step that was passed, s.
         dt_s: f64,
+    },
+    /// The time step is positive but outside [`DT_RANGE_S`].
+    #[error("time step {dt_s} s is outside the solvers' range [{}, {}] s", range_s.0, range_s.1)]
+    TimeStepOutOfRange {
+        /// The time step that was passed, s.
+        dt_s: f64,
+        /// The accepted range, s.
+        range_s: (f64, f64),
+    },
+    /// A finite reading beyond [`MAX_READING_MPS2`]: corrupt data.
+    #[error("reading {index} = {value} m/s² is beyond any accelerometer's range (|a| <= {limit} m/s²)")]
+    ReadingOutOfRange {
+        /// Zero-based index of the first bad reading.
+        index: usize,
+        /// Its value, m/s².
+        value: f64,
+        /// The limit, m/s².
+        limit: f64,
     },
     /// The geometry is not the configuration the solver requires.
     #[error("element {index}: geometry mismatch: {reason}")]

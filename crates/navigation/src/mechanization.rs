@@ -205,8 +205,9 @@ impl Mechanization {
         let v_new = q_nn.transform_vector(&u);
 
         let v_avg = (s.v_n + v_new) * 0.5;
-        let q_new = self.attitude.update_with(&inc.phi_b, &q_nn);
-        self.state = NavState {
+        let mut attitude = self.attitude;
+        let q_new = attitude.update_with(&inc.phi_b, &q_nn);
+        let next = NavState {
             time_s: inc.t_start_s + h,
             lat_rad: s.lat_rad + h * v_avg.x * mid.inv_rn_h,
             lon_rad: s.lon_rad + h * v_avg.y * mid.inv_re_h_cos,
@@ -214,12 +215,18 @@ impl Mechanization {
             v_n: v_new,
             q_nb: q_new,
         };
+        // One cheap test on the hot path; the full check names the culprit.
+        // A state that fails is not taken: the mechanization keeps the last
+        // good one (and the caller gets the error), so a NaN never becomes
+        // the navigation solution.
+        let sum = next.lon_rad + next.alt_m + v_new.x + v_new.y + v_new.z + q_new.coords.sum();
+        if !(next.lat_rad.abs() <= crate::state::MAX_ABS_LAT_RAD && sum.is_finite()) {
+            next.validate()?;
+        }
+        self.state = next;
+        self.attitude = attitude;
         self.last = mid;
         self.v_previous = s.v_n;
-        // One cheap test on the hot path; the full check names the culprit.
-        if !(self.state.lat_rad.abs() <= crate::state::MAX_ABS_LAT_RAD && (v_new.x + v_new.y + v_new.z).is_finite()) {
-            self.state.validate()?;
-        }
         Ok(&self.state)
     }
 }
