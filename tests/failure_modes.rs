@@ -11,6 +11,8 @@ use std::path::Path;
 use std::process::Command;
 
 const SAMPLES: usize = 2000;
+/// Truncation points (and as many flipped files), evenly over the file.
+const CUTS: usize = 48;
 
 fn clean_messages() -> Vec<Msg> {
     spin_messages(SAMPLES)
@@ -54,8 +56,8 @@ fn regress_truncations_and_flipped_bytes() {
     let clean = check(&log, &dir, "clean").expect("the clean log replays");
     let bytes = std::fs::read(&log).unwrap();
     let mut flips_refused = 0;
-    for i in 1..=24 {
-        let at = bytes.len() * i / 25;
+    for i in 1..=CUTS {
+        let at = bytes.len() * i / (CUTS + 1);
         let p = dir.join(format!("trunc{i}.mcap"));
         std::fs::write(&p, &bytes[..at]).unwrap();
         // A truncated file has lost at least its summary and footer.
@@ -77,7 +79,7 @@ fn regress_truncations_and_flipped_bytes() {
             }
         }
     }
-    println!("24 of 24 truncations and {flips_refused} of 24 flipped files refused");
+    println!("{CUTS} of {CUTS} truncations and {flips_refused} of {CUTS} flipped files refused");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -115,12 +117,21 @@ fn regress_dropped_duplicated_reordered_and_nan_messages() {
         }
     }
     cases.push(("nan", nan));
+    // Every 50th array message stamped 1 ms early: out of order, or a
+    // repeated stamp, each time.
+    let mut early = clean.clone();
+    for (i, m) in early.iter_mut().enumerate() {
+        if m.array && i % 100 == 0 && i > 0 {
+            m.t_ns -= 1_000_000;
+        }
+    }
+    cases.push(("early", early));
     for (name, msgs) in &cases {
         let log = dir.join(format!("{name}.mcap"));
         write(&log, msgs);
         let ok = check(&log, &dir, name).is_some();
         println!("{name}: {}", if ok { "replayed, damage counted" } else { "refused" });
-        if *name == "drop" || *name == "nan" {
+        if *name != "reorder" {
             assert!(ok, "{name}: skippable damage must not stop the replay");
             let summary = summary(&dir.join(format!("{name}.report")));
             let skipped: u64 =
