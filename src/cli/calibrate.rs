@@ -3,7 +3,7 @@
 //! calibration file for `abins replay --calibration`.
 
 use abins_replay::{ArrayLogReader, GeometryFile, ReaderOptions, save_calibration};
-use abins_sensor_model::{CalibrationConfig, StaticDetectorConfig, StaticPoseDetector, calibrate};
+use abins_sensor_model::{CalibrationConfig, StaticDetectorConfig, StaticPose, StaticPoseDetector, calibrate};
 use anyhow::{Context, bail};
 use nalgebra::Vector3;
 use std::path::PathBuf;
@@ -57,8 +57,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         for (t, triad) in triads.iter().enumerate() {
             let r = triad.element_range();
             f[t] = Vector3::new(s.readings_mps2[r.start], s.readings_mps2[r.start + 1], s.readings_mps2[r.start + 2]);
-            // The reader gives the mean of the rotated gyros (array axes);
-            // each triad sees it in its own axes.
+            // Detection uses the mean of the rotated gyros (array axes), seen
+            // in each triad's axes: the eight MIMU4444 gyros' own biases reach
+            // 0.048 rad/s, at the detector's threshold, while their mean's is
+            // 0.02. Each gyro's own bias is averaged over the poses below.
             if let Some(gb) = s.gyro_truth_b {
                 w[t] = triad.imu.array_from_sensor.transpose() * gb;
             }
@@ -71,6 +73,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         }
     }
     poses.extend(detector.finish());
+    own_gyro_means(&a.input, &geometry, &mut poses)?;
     println!("{}: {} static poses", a.input.display(), poses.len());
     for (i, p) in poses.iter().enumerate() {
         println!(
@@ -98,5 +101,47 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     }
     save_calibration(&a.out, &cal, a.input.file_name().and_then(|n| n.to_str()))?;
     eprintln!("wrote {}", a.out.display());
+    Ok(())
+}
+
+/// Replace each pose's gyro statistics by those of each IMU's own gyro
+/// (a second pass over the log), where the log has one gyro per IMU.
+fn own_gyro_means(input: &std::path::Path, geometry: &GeometryFile, poses: &mut [StaticPose]) -> anyhow::Result<()> {
+    let triads = geometry.imus().len();
+    if poses.is_empty() || triads == 0 {
+        return Ok(());
+    }
+    let mut reader = ArrayLogReader::open(input, geometry, ReaderOptions::for_geometry(geometry))?;
+    let mut sums = vec![(0usize, vec![Vector3::zeros(); triads], vec![Vector3::zeros(); triads]); poses.len()];
+    let mut p = 0;
+    while let Some(s) = reader.next_sample()? {
+        while p < poses.len() && s.time_s > poses[p].end_s {
+            p += 1;
+        }
+        if p == poses.len() {
+            break;
+        }
+        if s.time_s < poses[p].start_s || s.imu_gyros_rad_s.len() != triads {
+            continue;
+        }
+        let (n, sum, sum_sq) = &mut sums[p];
+        *n += 1;
+        for (t, w) in s.imu_gyros_rad_s.iter().enumerate() {
+            sum[t] += w;
+            sum_sq[t] += w.component_mul(w);
+        }
+    }
+    for (pose, (n, sum, sum_sq)) in poses.iter_mut().zip(&sums) {
+        if *n < 2 {
+            continue;
+        }
+        let n = *n as f64;
+        for (t, stats) in pose.triads.iter_mut().enumerate() {
+            let mean = sum[t] / n;
+            let var = (sum_sq[t] - mean.component_mul(&mean) * n) / (n - 1.0);
+            stats.mean_omega_sensor_rad_s = Some(mean);
+            stats.std_omega_sensor_rad_s = Some(var.map(|v| v.max(0.0).sqrt()));
+        }
+    }
     Ok(())
 }

@@ -110,6 +110,9 @@ pub struct ArraySample {
     pub gyro_truth_b: Option<Vector3<f64>>,
     /// Some gyro component reached [`ReaderOptions::gyro_range_rad_s`].
     pub gyro_saturated: bool,
+    /// Each IMU topic's own gyro reading in its sensor frame, rad/s, in
+    /// geometry (triad) order; empty for logs without IMU topics.
+    pub imu_gyros_rad_s: Vec<Vector3<f64>>,
 }
 
 /// What the reader did, for `summary.json`.
@@ -129,7 +132,7 @@ pub struct ReplayStats {
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Kind {
-    Imu { first_element: usize, array_from_sensor: Matrix3<f64> },
+    Imu { triad: usize, first_element: usize, array_from_sensor: Matrix3<f64> },
     Array { count: usize },
     Gyro,
 }
@@ -150,6 +153,8 @@ struct Group {
     have: Vec<bool>,
     imu_gyro_sum: Vector3<f64>,
     imu_gyro_count: u32,
+    /// Per triad, sensor frame.
+    imu_gyros: Vec<Vector3<f64>>,
     reference_gyro: Option<Vector3<f64>>,
     gyro_saturated: bool,
 }
@@ -166,6 +171,8 @@ struct State {
     path: PathBuf,
     options: ReaderOptions,
     n_elements: usize,
+    /// IMU topics (triads with their own gyro).
+    n_triads: usize,
     members: Vec<Member>,
     topic_member: HashMap<String, usize>,
     /// Member per channel id (indexed by id; a lookup per message).
@@ -229,6 +236,7 @@ impl ArrayLogReader {
             members.push(Member {
                 topic: m.topic.clone(),
                 kind: Kind::Imu {
+                    triad: k,
                     first_element: geometry.geometry().triads()[k].first_element,
                     array_from_sensor: m.imu.array_from_sensor,
                 },
@@ -267,6 +275,7 @@ impl ArrayLogReader {
                 tolerance_ns: (options.stamp_tolerance_s * 1e9).round() as i64,
                 options,
                 n_elements: geometry.geometry().len(),
+                n_triads: geometry.imus().len(),
                 members,
                 topic_member,
                 channel_member: Vec::new(),
@@ -414,6 +423,8 @@ impl State {
             None
         };
         out.gyro_saturated = g.gyro_saturated;
+        out.imu_gyros_rad_s.clear();
+        out.imu_gyros_rad_s.extend_from_slice(&g.imu_gyros);
     }
 
     /// A fresh open group, from the free list where possible.
@@ -426,6 +437,7 @@ impl State {
                 g.have.fill(false);
                 g.imu_gyro_sum = Vector3::zeros();
                 g.imu_gyro_count = 0;
+                g.imu_gyros.fill(Vector3::zeros());
                 g.reference_gyro = None;
                 g.gyro_saturated = false;
                 g
@@ -437,6 +449,7 @@ impl State {
                 have: vec![false; self.members.len()],
                 imu_gyro_sum: Vector3::zeros(),
                 imu_gyro_count: 0,
+                imu_gyros: vec![Vector3::zeros(); self.n_triads],
                 reference_gyro: None,
                 gyro_saturated: false,
             }),
@@ -614,7 +627,7 @@ impl State {
                     group.saturated[..self.scratch_saturated.len()].copy_from_slice(&self.scratch_saturated);
                 }
             }
-            Kind::Imu { first_element, array_from_sensor } => {
+            Kind::Imu { triad, first_element, array_from_sensor } => {
                 // Element j of a triad senses along sensor axis j, so its
                 // reading is the sensor-frame component (no rotation).
                 group.readings[first_element..first_element + 3].copy_from_slice(&accel);
@@ -622,6 +635,7 @@ impl State {
                 group.gyro_saturated |= saturated(&w);
                 group.imu_gyro_sum += array_from_sensor * w;
                 group.imu_gyro_count += 1;
+                group.imu_gyros[triad] = w;
             }
             Kind::Gyro => {
                 let w = gyro.unwrap_or_default();
@@ -808,6 +822,7 @@ mod tests {
             saturated: vec![true; 3],
             gyro_truth_b: None,
             gyro_saturated: true,
+            imu_gyros_rad_s: vec![Vector3::zeros(); 9],
         };
         let mut k = 0;
         while r.next_sample_into(&mut s).unwrap() {

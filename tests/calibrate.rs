@@ -1,0 +1,116 @@
+//! `abins calibrate` end to end on a synthetic eight-IMU log: twelve static
+//! orientations joined by rotations, every IMU with its own accelerometer
+//! bias and scale and its own gyro bias. The file it writes must hold each
+//! IMU's own values (not, say, the array mean for all), and `replay
+//! --calibration` must accept it.
+
+mod common;
+
+use abins_replay::ros2::{Header, Imu};
+use abins_replay::{GeometryFile, McapOut};
+use common::{abins, arg, fixture, scratch};
+use nalgebra::{Rotation3, Vector3};
+
+const G: f64 = 9.81;
+const RATE_HZ: f64 = 62.5;
+
+fn bias_accel(k: usize) -> Vector3<f64> {
+    Vector3::new(0.3 - 0.07 * k as f64, -0.2 + 0.05 * k as f64, 0.1 * ((k % 3) as f64 - 1.0))
+}
+
+fn bias_gyro(k: usize) -> Vector3<f64> {
+    // Up to 0.045 rad/s, different per IMU (the MIMU4444's reach 0.048).
+    Vector3::new(0.045 - 0.012 * k as f64, 0.01 * (k % 4) as f64 - 0.015, -0.02 + 0.006 * k as f64)
+}
+
+fn scale(k: usize) -> Vector3<f64> {
+    Vector3::new(1.0 + 0.004 * k as f64, 1.0 - 0.003 * k as f64, 1.0 + 0.01)
+}
+
+#[test]
+fn val_calibrate_recovers_each_imus_own_biases() {
+    let dir = scratch("calibrate-e2e");
+    let log = dir.join("poses.mcap");
+    let geometry = GeometryFile::load(std::path::Path::new(&fixture("mimu4444.toml"))).unwrap();
+    let imus = geometry.imus().to_vec();
+    let mut out = McapOut::create(&log).unwrap();
+    let channels: Vec<_> = imus.iter().map(|m| out.channel::<Imu>(&m.topic).unwrap()).collect();
+    out.geometry(&geometry).unwrap();
+    // Twelve orientations spread over the sphere (pose k: roll, pitch), 8 s
+    // each, joined by 2 s constant-rate turns.
+    let poses: Vec<(f64, f64)> =
+        (0..12).map(|k| ((k as f64 * 67.0).to_radians(), ((k % 5) as f64 * 40.0 - 80.0).to_radians())).collect();
+    let dt = 1.0 / RATE_HZ;
+    let mut t = 1.0;
+    let mut noise = 0u64;
+    let mut wobble = || {
+        // A deterministic small noise (±0.01), enough to make the stds non-zero.
+        noise = noise.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((noise >> 33) as f64 / (1u64 << 31) as f64 - 0.5) * 0.02
+    };
+    for (p, &(roll, pitch)) in poses.iter().enumerate() {
+        let next = poses[(p + 1) % poses.len()];
+        for step in 0..(10.0 * RATE_HZ) as usize {
+            let s = step as f64 * dt;
+            let (r, q, w_b) = if s < 8.0 {
+                (roll, pitch, Vector3::zeros())
+            } else {
+                let u = (s - 8.0) / 2.0;
+                let w = Vector3::new(next.0 - roll, next.1 - pitch, 0.0) / 2.0;
+                (roll + u * (next.0 - roll), pitch + u * (next.1 - pitch), w)
+            };
+            let c_nb = Rotation3::from_euler_angles(r, q, 0.0);
+            let f_b = c_nb.inverse() * Vector3::new(0.0, 0.0, -G);
+            for (k, imu) in imus.iter().enumerate() {
+                let rot = imu.imu.array_from_sensor.transpose();
+                let f_s = (rot * f_b).component_mul(&scale(k)) + bias_accel(k) + Vector3::repeat(wobble());
+                let w_s = rot * w_b + bias_gyro(k) + Vector3::repeat(0.1 * wobble());
+                let msg = Imu {
+                    header: Header::at(t, "imu"),
+                    angular_velocity: w_s,
+                    linear_acceleration: f_s,
+                    ..Default::default()
+                };
+                out.write(&channels[k], t, &msg).unwrap();
+            }
+            t += dt;
+        }
+    }
+    out.finish().unwrap();
+
+    let cal = dir.join("cal.toml");
+    let o = abins(&["calibrate", arg(&log), "-o", arg(&cal)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("12 static poses"), "{}", String::from_utf8_lossy(&o.stdout));
+    let file: toml::Value = toml::from_str(&std::fs::read_to_string(&cal).unwrap()).unwrap();
+    let triads = file["triads"].as_array().unwrap();
+    assert_eq!(triads.len(), 8);
+    let vec3 = |v: &toml::Value| {
+        let a = v.as_array().unwrap();
+        Vector3::new(a[0].as_float().unwrap(), a[1].as_float().unwrap(), a[2].as_float().unwrap())
+    };
+    for (k, tr) in triads.iter().enumerate() {
+        let bg = vec3(&tr["gyro_bias_rad_s"]);
+        assert!((bg - bias_gyro(k)).norm() < 1e-3, "IMU {}: gyro bias {bg} vs {}", k + 1, bias_gyro(k));
+        let ba = vec3(&tr["accel_bias_mps2"]);
+        // The fitted symmetric T absorbs no bias: b is recovered directly.
+        assert!((ba - bias_accel(k)).norm() < 0.01, "IMU {}: accel bias {ba} vs {}", k + 1, bias_accel(k));
+        let after = tr["residual_rms_after_mps2"].as_float().unwrap();
+        assert!(after < 0.005, "IMU {}: residual after {after}", k + 1);
+    }
+    let o = abins(&[
+        "replay",
+        arg(&log),
+        "--calibration",
+        arg(&cal),
+        "--quiet",
+        "--earth",
+        "flat",
+        "--lat",
+        "59",
+        "--lon",
+        "18",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
