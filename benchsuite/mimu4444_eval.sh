@@ -7,7 +7,9 @@
 # estimator (prior = the gyros at the first sample only, never again) and
 # prints, per band of true rate, the median and 90th percentile of
 # |w_accel - w_gyro| / |w_gyro|, the sample count and the median sqrt(CRB)/|w|,
-# gyro-saturated samples left out.
+# gyro-saturated samples left out. Calibrations: none; static only
+# (`exp1_static`: biases, scale, non-orthogonality, gyro biases); static plus
+# the accelerometer delay behind the gyros from the dynamic part (`exp1`).
 #
 #   bash benchsuite/mimu4444_eval.sh
 set -euo pipefail
@@ -21,10 +23,14 @@ abins=target/release/abins
 sigma=0.05
 recursive_tuning=(--angular-accel-noise 1000 --iterations 5)
 for e in exp1 exp2; do
-  "$abins" calibrate "$data/$e.mcap" -o "$out/calib_$e.toml" > "$out/calibrate_$e.txt"
+  # Static calibration only, and static + the accelerometer delay behind the
+  # gyros estimated on the dynamic part (with the solver settings used below).
+  "$abins" calibrate "$data/$e.mcap" --no-delay -o "$out/calib_${e}_static.toml" > "$out/calibrate_${e}_static.txt"
+  "$abins" calibrate "$data/$e.mcap" --sigma "$sigma" "${recursive_tuning[@]}" -o "$out/calib_$e.toml" > "$out/calibrate_$e.txt"
+  grep "delay" "$out/calibrate_$e.txt" | sed "s/^ */$e: /"
 done
 printf '| calibrated on | evaluated on | solver | band deg/s | samples | median | p90 | median sqrt(CRB) |\n|---|---|---|---|---|---|---|---|\n'
-for cal in none exp1 exp2; do
+for cal in none exp1_static exp2_static exp1 exp2; do
   for e in exp1 exp2; do
     for solver in lsq recursive; do
       args=(replay "$data/$e.mcap" --solver "$solver" --sigma "$sigma" --quiet --earth flat --lat 59.35 --lon 18.07

@@ -153,6 +153,9 @@ pub struct Chains {
     gyro_ins: Option<Strapdown>,
     last_time_s: Option<f64>,
     nominal_dt_s: f64,
+    /// Accelerometer delay behind the gyros (calibration), s: ω̂ is moved
+    /// onto the gyros' time base with the solver's ε̂.
+    accel_delay_s: Option<f64>,
     /// The last step, returned by reference: a `Step` is a few hundred
     /// bytes, and copying it out through `Result` showed in profiles.
     last: Option<Step>,
@@ -171,14 +174,25 @@ impl Chains {
         let input = ImuInput::Rates(rate_algorithm);
         let accel_ins = Strapdown::try_new(initial, earth, input)?;
         let gyro_ins = if with_gyro { Some(Strapdown::try_new(initial, earth, input)?) } else { None };
-        Ok(Chains { solver, accel_ins, gyro_ins, last_time_s: None, nominal_dt_s, last: None })
+        Ok(Chains { solver, accel_ins, gyro_ins, last_time_s: None, nominal_dt_s, accel_delay_s: None, last: None })
+    }
+
+    /// Align the accelerometric rate for an accelerometer delay of `delay_s`
+    /// behind the gyros (see `abins_angular_rate::delay`); only solvers that
+    /// estimate ε can (the closed form cannot: it is left as it is).
+    pub fn with_accel_delay(mut self, delay_s: Option<f64>) -> Self {
+        self.accel_delay_s = delay_s;
+        self
     }
 
     /// One array sample: `readings` in geometry order (m/s²), optional gyro rates (rad/s, array axes).
     pub fn step(&mut self, time_s: f64, readings: &[f64], gyro_b: Option<Vector3<f64>>) -> anyhow::Result<&Step> {
         let dt = self.last_time_s.map_or(self.nominal_dt_s, |t| time_s - t);
-        let solution =
+        let mut solution =
             self.solver.step(readings, dt).with_context(|| format!("angular-rate solver at t = {time_s} s"))?;
+        if let (Some(d), Some(eps)) = (self.accel_delay_s, solution.epsilon_b) {
+            solution.omega_ib_b = abins_angular_rate::delay::align_rate(&solution.omega_ib_b, &eps, d);
+        }
         self.last_time_s = Some(time_s);
         let accel = *self
             .accel_ins

@@ -1,8 +1,10 @@
 //! `abins calibrate` end to end on a synthetic eight-IMU log: twelve static
 //! orientations joined by rotations, every IMU with its own accelerometer
-//! bias and scale and its own gyro bias. The file it writes must hold each
-//! IMU's own values (not, say, the array mean for all), and `replay
-//! --calibration` must accept it.
+//! bias and scale and its own gyro bias, then 12 s of fast rotation in
+//! which the accelerometers sample the motion 1.5 ms before their stamp.
+//! The file it writes must hold each IMU's own values (not, say, the array
+//! mean for all) and that delay; `replay --calibration` with it must align
+//! the accelerometric rate with the gyros.
 
 mod common;
 
@@ -13,6 +15,8 @@ use nalgebra::{Rotation3, Vector3};
 
 const G: f64 = 9.81;
 const RATE_HZ: f64 = 62.5;
+/// How long before its stamp the accelerometers sample the motion, s.
+const DELAY_S: f64 = 1.5e-3;
 
 fn bias_accel(k: usize) -> Vector3<f64> {
     Vector3::new(0.3 - 0.07 * k as f64, -0.2 + 0.05 * k as f64, 0.1 * ((k % 3) as f64 - 1.0))
@@ -49,7 +53,9 @@ fn val_calibrate_recovers_each_imus_own_biases() {
         ((noise >> 33) as f64 / (1u64 << 31) as f64 - 0.5) * 0.02
     };
     for (p, &(roll, pitch)) in poses.iter().enumerate() {
-        let next = poses[(p + 1) % poses.len()];
+        // The last pose rests through its turn slot (the turns carry no
+        // centripetal terms, so they must stay slow).
+        let next = poses.get(p + 1).copied().unwrap_or((roll, pitch));
         for step in 0..(10.0 * RATE_HZ) as usize {
             let s = step as f64 * dt;
             let (r, q, w_b) = if s < 8.0 {
@@ -76,10 +82,34 @@ fn val_calibrate_recovers_each_imus_own_biases() {
             t += dt;
         }
     }
+    // Fast rotation (|ω| up to ~40 rad/s, |ε| up to ~300 rad/s²), rigid-body
+    // readings a = f + ε × r + ω × (ω × r) taken DELAY before the stamp.
+    let omega = |t: f64| Vector3::new(25.0 * (3.0 * t).sin(), 20.0 * (2.3 * t).cos(), 15.0 * (1.7 * t + 1.0).sin());
+    let epsilon = |t: f64| Vector3::new(75.0 * (3.0 * t).cos(), -46.0 * (2.3 * t).sin(), 25.5 * (1.7 * t + 1.0).cos());
+    let f_b = Vector3::new(1.0, -2.0, -G);
+    let t0 = t;
+    while t < t0 + 12.0 {
+        let (w_a, e_a) = (omega(t - t0 - DELAY_S), epsilon(t - t0 - DELAY_S));
+        for (k, imu) in imus.iter().enumerate() {
+            let r = imu.imu.position_m;
+            let a_b = f_b + e_a.cross(&r) + w_a.cross(&w_a.cross(&r));
+            let rot = imu.imu.array_from_sensor.transpose();
+            let f_s = (rot * a_b).component_mul(&scale(k)) + bias_accel(k) + Vector3::repeat(wobble());
+            let w_s = rot * omega(t - t0) + bias_gyro(k);
+            let msg = Imu {
+                header: Header::at(t, "imu"),
+                angular_velocity: w_s,
+                linear_acceleration: f_s,
+                ..Default::default()
+            };
+            out.write(&channels[k], t, &msg).unwrap();
+        }
+        t += dt;
+    }
     out.finish().unwrap();
 
     let cal = dir.join("cal.toml");
-    let o = abins(&["calibrate", arg(&log), "-o", arg(&cal)]);
+    let o = abins(&["calibrate", arg(&log), "-o", arg(&cal), "--sigma", "0.02", "--angular-accel-noise", "300"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("12 static poses"), "{}", String::from_utf8_lossy(&o.stdout));
     let file: toml::Value = toml::from_str(&std::fs::read_to_string(&cal).unwrap()).unwrap();
@@ -98,19 +128,46 @@ fn val_calibrate_recovers_each_imus_own_biases() {
         let after = tr["residual_rms_after_mps2"].as_float().unwrap();
         assert!(after < 0.005, "IMU {}: residual after {after}", k + 1);
     }
-    let o = abins(&[
-        "replay",
-        arg(&log),
-        "--calibration",
-        arg(&cal),
-        "--quiet",
-        "--earth",
-        "flat",
-        "--lat",
-        "59",
-        "--lon",
-        "18",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let delay = file["accel_delay_s"].as_float().expect("a delay estimate");
+    assert!((delay - DELAY_S).abs() < 0.05 * DELAY_S, "delay {delay} s vs {DELAY_S} s");
+    // Replay with and without the delay: the aligned rate is closer to the gyros.
+    let static_only = dir.join("static.toml");
+    let text = std::fs::read_to_string(&cal).unwrap();
+    let lines: Vec<&str> = text.lines().filter(|l| !l.starts_with("accel_delay_s")).collect();
+    std::fs::write(&static_only, lines.join("\n")).unwrap();
+    let medians = |calibration: &std::path::Path, name: &str| {
+        let report = dir.join(name);
+        let o = abins(&[
+            "replay",
+            arg(&log),
+            "--calibration",
+            arg(calibration),
+            "--solver",
+            "recursive",
+            "--sigma",
+            "0.02",
+            "--angular-accel-noise",
+            "300",
+            "--quiet",
+            "--earth",
+            "flat",
+            "--lat",
+            "59",
+            "--lon",
+            "18",
+            "--report",
+            arg(&report),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let s = common::summary(&report);
+        let bands = s["rate_bands"].as_array().unwrap().clone();
+        bands.iter().filter_map(|b| b["median_rel_error"].as_f64()).collect::<Vec<_>>()
+    };
+    let (without, with) = (medians(&static_only, "static"), medians(&cal, "aligned"));
+    println!("median relative rate error per band, static only {without:?}, with the delay {with:?}");
+    assert_eq!(with.len(), 3, "every band has samples");
+    for (b, (w0, w1)) in without.iter().zip(&with).enumerate() {
+        assert!(*w1 < 0.5 * w0, "band {b}: {w1} with the delay vs {w0} without");
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }

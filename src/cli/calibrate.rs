@@ -3,7 +3,9 @@
 //! calibration file for `abins replay --calibration`.
 
 use abins_replay::{ArrayLogReader, GeometryFile, ReaderOptions, save_calibration};
-use abins_sensor_model::{CalibrationConfig, StaticDetectorConfig, StaticPose, StaticPoseDetector, calibrate};
+use abins_sensor_model::{
+    Calibration, CalibrationConfig, StaticDetectorConfig, StaticPose, StaticPoseDetector, calibrate,
+};
 use anyhow::{Context, bail};
 use nalgebra::Vector3;
 use std::path::PathBuf;
@@ -30,6 +32,14 @@ pub struct Args {
     /// Static-pose detection: shortest pose, s.
     #[arg(long, default_value_t = 5.0)]
     pub min_pose_s: f64,
+    /// Do not estimate the accelerometer-to-gyro delay from the dynamic part.
+    #[arg(long)]
+    pub no_delay: bool,
+    /// Delay estimation: reading noise σ the recursive solver assumes, m/s².
+    #[arg(long, default_value_t = 0.05, value_name = "MPS2")]
+    pub sigma: f64,
+    #[command(flatten)]
+    pub tuning: crate::pipeline::RecursiveTuning,
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
@@ -85,7 +95,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             p.samples
         );
     }
-    let cal = calibrate(g, &poses, &CalibrationConfig { gravity_mps2: a.gravity, ..CalibrationConfig::default() })
+    let mut cal = calibrate(g, &poses, &CalibrationConfig { gravity_mps2: a.gravity, ..CalibrationConfig::default() })
         .with_context(|| format!("{}: calibration from {} poses", a.input.display(), poses.len()))?;
     println!("  triad  | |y| - g| RMS before, m/s2  after, m/s2   bias, m/s2");
     for (t, c) in cal.triads.iter().enumerate() {
@@ -98,6 +108,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             c.accel_bias_mps2[1],
             c.accel_bias_mps2[2]
         );
+    }
+    if !a.no_delay {
+        cal.accel_delay_s = accel_delay(&a, &geometry, &cal)?;
     }
     save_calibration(&a.out, &cal, a.input.file_name().and_then(|n| n.to_str()))?;
     eprintln!("wrote {}", a.out.display());
@@ -144,4 +157,63 @@ fn own_gyro_means(input: &std::path::Path, geometry: &GeometryFile, poses: &mut 
         }
     }
     Ok(())
+}
+
+/// Estimate the accelerometers' delay behind the gyros (see
+/// `abins_angular_rate::delay`) on the log's dynamic part: the recursive
+/// solver runs over the calibrated readings exactly as `abins replay
+/// --solver recursive` would (gyros used for the sign at the first sample
+/// only), and its ω̂, ε̂ are compared with the calibrated gyro mean on the
+/// samples in the rate bands of the report, gyros unsaturated. Prints the
+/// estimate and what it gains on this log; `None` without enough motion.
+fn accel_delay(a: &Args, geometry: &GeometryFile, cal: &Calibration) -> anyhow::Result<Option<f64>> {
+    use crate::pipeline::{RATE_BANDS_DPS, SolverChoice, build_solver};
+    let g = geometry.geometry();
+    let mut solver = build_solver(SolverChoice::Recursive, g, a.sigma, None, &a.tuning)?;
+    let gyro_bias_b = cal.mean_gyro_bias_b(g);
+    let mut reader = ArrayLogReader::open(&a.input, geometry, ReaderOptions::for_geometry(geometry))?;
+    let mut fit = abins_angular_rate::delay::DelayFit::new();
+    let mut used = Vec::new();
+    let (mut last, mut anchored) = (None, false);
+    while let Some(mut s) = reader.next_sample()? {
+        let Some(w_gyro) = s.gyro_truth_b.map(|w| w - gyro_bias_b) else { return Ok(None) };
+        cal.correct_readings(g, &mut s.readings_mps2)?;
+        if !anchored {
+            solver.set_rate_prior(w_gyro);
+            anchored = true;
+        }
+        let dt = last.map_or(0.016, |t| s.time_s - t);
+        last = Some(s.time_s);
+        let sol = solver
+            .step(&s.readings_mps2, dt)
+            .with_context(|| format!("{}: recursive solver at t = {} s", a.input.display(), s.time_s))?;
+        let dps = w_gyro.norm().to_degrees();
+        let in_bands = RATE_BANDS_DPS.iter().any(|(lo, hi)| dps >= *lo && dps < *hi);
+        if let (true, false, Some(eps)) = (in_bands, s.gyro_saturated, sol.epsilon_b) {
+            fit.add(&sol.omega_ib_b, &eps, &w_gyro);
+            used.push((sol.omega_ib_b, eps, w_gyro));
+        }
+    }
+    let Some(est) = fit.estimate() else {
+        println!("  accelerometer delay: not estimated ({} samples in the rate bands)", fit.len());
+        return Ok(None);
+    };
+    let median_rel = |d: f64| {
+        let mut e: Vec<f64> = used
+            .iter()
+            .map(|(w, eps, wg)| (abins_angular_rate::delay::align_rate(w, eps, d) - wg).norm() / wg.norm())
+            .collect();
+        let mid = e.len() / 2;
+        *e.select_nth_unstable_by(mid, f64::total_cmp).1
+    };
+    println!(
+        "  accelerometer delay behind the gyros: {:.3} ± {:.3} ms ({} samples at 300-2000 deg/s); \
+         median |w_accel - w_gyro|/|w_gyro| on this log {:.1} % -> {:.1} % aligned",
+        est.delay_s * 1e3,
+        est.std_s * 1e3,
+        est.samples,
+        100.0 * median_rel(0.0),
+        100.0 * median_rel(est.delay_s)
+    );
+    Ok(Some(est.delay_s))
 }

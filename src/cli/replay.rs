@@ -68,6 +68,9 @@ pub struct Args {
 pub struct Summary {
     input: PathBuf,
     solver: SolverChoice,
+    /// Accelerometer delay behind the gyros applied to the accelerometric
+    /// rate (from the calibration file), s.
+    accel_delay_s: Option<f64>,
     elements: usize,
     samples_read: u64,
     samples_used: u64,
@@ -105,11 +108,7 @@ impl Calibrator {
     fn load(path: &Path, geometry: &GeometryFile) -> anyhow::Result<Self> {
         let g = geometry.geometry();
         let calibration = abins_replay::load_calibration(path, g.triads().len())?;
-        let mut sum = Vector3::zeros();
-        for (t, c) in g.triads().iter().zip(&calibration.triads) {
-            sum += t.imu.array_from_sensor * c.gyro_bias_rad_s.map_or(Vector3::zeros(), Vector3::from);
-        }
-        let gyro_bias_b = sum / g.triads().len().max(1) as f64;
+        let gyro_bias_b = calibration.mean_gyro_bias_b(g);
         Ok(Calibrator { calibration, geometry: g.clone(), gyro_bias_b })
     }
 
@@ -337,6 +336,11 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
     // sample where there is one, else by the truth; never again after.
     let prior = first.gyro_b.or_else(|| truth.as_ref().map(|t| t.state_at(first.time_s).omega_ib_b));
     let solver = build_solver(solver_choice, geometry.geometry(), a.sigma, prior, &a.tuning)?;
+    // The calibration's accelerometer delay, applied where the solver gives ε.
+    let accel_delay_s = calibration
+        .as_ref()
+        .and_then(|c| c.calibration.accel_delay_s)
+        .filter(|_| solver_choice != SolverChoice::ClosedForm);
     let mut chains = Chains::try_new(
         solver,
         init,
@@ -344,7 +348,8 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         a.rate_algorithm.algorithm(),
         first.gyro_b.is_some(),
         1e-3,
-    )?;
+    )?
+    .with_accel_delay(accel_delay_s);
 
     let mut out = match &a.out {
         Some(p) => Some(Outputs::create(p, &geometry)?),
@@ -472,6 +477,7 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
     let summary = Summary {
         input: a.input.clone(),
         solver: solver_choice,
+        accel_delay_s,
         elements: geometry.geometry().len(),
         samples_read,
         samples_used: samples_read,

@@ -9,6 +9,7 @@
 
 pub mod closed_form;
 pub mod crb;
+pub mod delay;
 pub mod error_model;
 pub mod least_squares;
 pub mod recursive;

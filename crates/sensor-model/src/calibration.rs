@@ -765,6 +765,9 @@ impl TriadCalibration {
     }
 }
 
+/// Largest accelerometer-to-gyro delay a calibration may hold, s.
+const MAX_ACCEL_DELAY_S: f64 = 0.1;
+
 /// Per-triad calibration of an array, in geometry order, with the data it
 /// came from. Serialisable; reading and writing files is the caller's job.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -773,6 +776,13 @@ pub struct Calibration {
     pub gravity_mps2: f64,
     /// Number of static poses used.
     pub poses: usize,
+    /// Delay of the accelerometer channels behind the gyros, s (positive:
+    /// the accelerometers lag), estimated from dynamic data by `abins
+    /// calibrate` (see `abins_angular_rate::delay`); `None` when not
+    /// estimated. Replay moves the accelerometric rate onto the gyros' time
+    /// base with it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub accel_delay_s: Option<f64>,
     /// One entry per triad of the geometry.
     pub triads: Vec<TriadCalibration>,
 }
@@ -780,13 +790,27 @@ pub struct Calibration {
 impl Calibration {
     /// No correction for `triads` triads.
     pub fn identity(triads: usize) -> Self {
-        Calibration { gravity_mps2: 9.81, poses: 0, triads: vec![TriadCalibration::identity(); triads] }
+        Calibration {
+            gravity_mps2: 9.81,
+            poses: 0,
+            accel_delay_s: None,
+            triads: vec![TriadCalibration::identity(); triads],
+        }
     }
 
     /// `Err` if a value is not finite or a correction matrix is singular
     /// (for a calibration read from a file).
     pub fn validate(&self) -> Result<(), SensorError> {
         crate::error::check_positive("gravity_mps2", self.gravity_mps2)?;
+        if let Some(d) = self.accel_delay_s
+            && !(d.abs() <= MAX_ACCEL_DELAY_S)
+        {
+            return Err(SensorError::InvalidParameter {
+                name: "accel_delay_s",
+                value: d,
+                reason: "must be finite and within ±0.1 s",
+            });
+        }
         for t in &self.triads {
             let values =
                 t.accel_correction.iter().flatten().chain(&t.accel_bias_mps2).chain(t.gyro_bias_rad_s.iter().flatten());
@@ -827,6 +851,16 @@ impl Calibration {
         omega_sensor_rad_s: &Vector3<f64>,
     ) -> Result<Vector3<f64>, SensorError> {
         Ok(self.triad(triad)?.correct_gyro(omega_sensor_rad_s))
+    }
+
+    /// The triads' gyro biases rotated into array axes and averaged: the
+    /// bias of the mean of the rotated gyros (an array's gyro reference).
+    pub fn mean_gyro_bias_b(&self, geometry: &ArrayGeometry) -> Vector3<f64> {
+        let mut sum = Vector3::zeros();
+        for (t, c) in geometry.triads().iter().zip(&self.triads) {
+            sum += t.imu.array_from_sensor * c.gyro_bias_rad_s.map_or(Vector3::zeros(), Vector3::from);
+        }
+        sum / geometry.triads().len().max(1) as f64
     }
 
     /// Correct a whole array reading vector in place (geometry order: triad
@@ -905,7 +939,7 @@ pub fn calibrate(
             residual_rms_after_mps2: fit.residual_rms_after_mps2,
         });
     }
-    Ok(Calibration { gravity_mps2: config.gravity_mps2, poses: poses.len(), triads })
+    Ok(Calibration { gravity_mps2: config.gravity_mps2, poses: poses.len(), accel_delay_s: None, triads })
 }
 
 #[cfg(test)]
