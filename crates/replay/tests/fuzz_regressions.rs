@@ -83,3 +83,20 @@ fn regress_mcap_findings_fail_cleanly_in_bounded_memory() {
         assert!(largest <= cap, "{}: an allocation of {largest} bytes for a {size}-byte file", path.display());
     }
 }
+
+/// The `geometry_file` findings: whatever parses round-trips exactly
+/// through `to_toml` (the form `abins simulate` embeds in its logs).
+#[test]
+fn regress_geometry_findings_round_trip() {
+    let files = inputs("geometry_file");
+    assert!(!files.is_empty(), "fuzz/regressions/geometry_file is empty");
+    for path in files {
+        let Ok(text) = std::fs::read_to_string(&path) else { continue };
+        for parsed in [GeometryFile::parse(&text, &path), GeometryFile::from_mimu_json(&text, &path)] {
+            if let Ok(g) = parsed {
+                let again = GeometryFile::parse(&g.to_toml(), &path).unwrap();
+                assert_eq!(again, g, "{}", path.display());
+            }
+        }
+    }
+}

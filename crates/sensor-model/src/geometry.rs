@@ -43,7 +43,11 @@ pub struct SensingElement {
 
 impl SensingElement {
     /// Element at `position_m` sensing along `direction`, which is normalised
-    /// here (any non-zero finite length is accepted).
+    /// here (any non-zero finite length is accepted). A direction already of
+    /// unit length to within 4 ulp is kept as it is, so that normalising is
+    /// idempotent and a geometry written out reads back bit for bit (found
+    /// by the `geometry_file` fuzz target: `[1, 0.8, 0]` normalised, written
+    /// and read again changed in the last bit).
     pub fn try_new(position_m: Vector3<f64>, direction: Vector3<f64>) -> Result<Self, SensorError> {
         if !position_m.iter().all(|x| x.is_finite()) {
             return Err(SensorError::InvalidParameter {
@@ -56,7 +60,8 @@ impl SensingElement {
         if !(norm.is_finite() && norm > 0.0) {
             return Err(SensorError::ZeroAxis { norm });
         }
-        Ok(SensingElement { position_m, axis: direction / norm })
+        let axis = if (norm - 1.0).abs() <= 4.0 * f64::EPSILON { direction } else { direction / norm };
+        Ok(SensingElement { position_m, axis })
     }
 
     /// Element whose axis is given by the spherical angles of SPEC §1.
@@ -394,6 +399,28 @@ fn validate_elements(elements: &[SensingElement]) -> Result<(), SensorError> {
 mod tests {
     use super::*;
     use approx::assert_relative_eq;
+
+    /// Normalising an axis twice gives the same bits (fuzz finding, see
+    /// `SensingElement::try_new`).
+    #[test]
+    fn regress_axis_normalisation_is_idempotent() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..10_000 {
+            let mut next = || {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+            };
+            let d = Vector3::new(next(), next(), next()) * 10f64.powf(3.0 * next());
+            let once = SensingElement::try_new(Vector3::zeros(), d).unwrap();
+            let twice = SensingElement::try_new(Vector3::zeros(), once.axis).unwrap();
+            assert_eq!(once.axis, twice.axis, "direction {d:?}");
+            assert!((once.axis.norm() - 1.0).abs() <= 4.0 * f64::EPSILON);
+        }
+        let e = SensingElement::try_new(Vector3::zeros(), Vector3::new(1.0, 0.8, 0.0)).unwrap();
+        assert_eq!(SensingElement::try_new(Vector3::zeros(), e.axis).unwrap().axis, e.axis);
+    }
 
     #[test]
     fn val_spherical_angles_round_trip() {
