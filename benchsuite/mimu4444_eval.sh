@@ -25,7 +25,7 @@ recursive_tuning=(--angular-accel-noise 1000 --iterations 5)
 for e in exp1 exp2; do
   # Static calibration only, and static + the accelerometer delay behind the
   # gyros estimated on the dynamic part (with the solver settings used below).
-  "$abins" calibrate "$data/$e.mcap" --no-delay -o "$out/calib_${e}_static.toml" > "$out/calibrate_${e}_static.txt"
+  "$abins" calibrate "$data/$e.mcap" --static-only -o "$out/calib_${e}_static.toml" > "$out/calibrate_${e}_static.txt"
   "$abins" calibrate "$data/$e.mcap" --sigma "$sigma" "${recursive_tuning[@]}" -o "$out/calib_$e.toml" > "$out/calibrate_$e.txt"
   grep "delay" "$out/calibrate_$e.txt" | sed "s/^ */$e: /"
 done

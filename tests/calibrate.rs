@@ -1,10 +1,11 @@
 //! `abins calibrate` end to end on a synthetic eight-IMU log: twelve static
 //! orientations joined by rotations, every IMU with its own accelerometer
 //! bias and scale and its own gyro bias, then 12 s of fast rotation in
-//! which the accelerometers sample the motion 1.5 ms before their stamp.
-//! The file it writes must hold each IMU's own values (not, say, the array
-//! mean for all) and that delay; `replay --calibration` with it must align
-//! the accelerometric rate with the gyros.
+//! which the accelerometers sample the motion 1.5 ms before their stamp and
+//! every z accelerometer sits 0.9 mm from its x and y ones. The file it
+//! writes must hold each IMU's own values (not, say, the array mean for
+//! all), those offsets and that delay; `replay --calibration` with it must
+//! bring the accelerometric rate closer to the gyros.
 
 mod common;
 
@@ -17,6 +18,9 @@ const G: f64 = 9.81;
 const RATE_HZ: f64 = 62.5;
 /// How long before its stamp the accelerometers sample the motion, s.
 const DELAY_S: f64 = 1.5e-3;
+/// Where every IMU's z accelerometer sits relative to its x and y ones
+/// (sensor frame, m), as on the MPU-9150.
+const Z_OFFSET: Vector3<f64> = Vector3::new(6e-4, 6.5e-4, 0.0);
 
 fn bias_accel(k: usize) -> Vector3<f64> {
     Vector3::new(0.3 - 0.07 * k as f64, -0.2 + 0.05 * k as f64, 0.1 * ((k % 3) as f64 - 1.0))
@@ -91,10 +95,14 @@ fn val_calibrate_recovers_each_imus_own_biases() {
     while t < t0 + 12.0 {
         let (w_a, e_a) = (omega(t - t0 - DELAY_S), epsilon(t - t0 - DELAY_S));
         for (k, imu) in imus.iter().enumerate() {
-            let r = imu.imu.position_m;
-            let a_b = f_b + e_a.cross(&r) + w_a.cross(&w_a.cross(&r));
             let rot = imu.imu.array_from_sensor.transpose();
-            let f_s = (rot * a_b).component_mul(&scale(k)) + bias_accel(k) + Vector3::repeat(wobble());
+            // Each axis's proof mass at its own place (Z_OFFSET for z).
+            let a_s = Vector3::from_fn(|j, _| {
+                let r =
+                    imu.imu.position_m + imu.imu.array_from_sensor * if j == 2 { Z_OFFSET } else { Vector3::zeros() };
+                (rot * (f_b + e_a.cross(&r) + w_a.cross(&w_a.cross(&r))))[j]
+            });
+            let f_s = a_s.component_mul(&scale(k)) + bias_accel(k) + Vector3::repeat(wobble());
             let w_s = rot * omega(t - t0) + bias_gyro(k);
             let msg = Imu {
                 header: Header::at(t, "imu"),
@@ -128,12 +136,26 @@ fn val_calibrate_recovers_each_imus_own_biases() {
         let after = tr["residual_rms_after_mps2"].as_float().unwrap();
         assert!(after < 0.005, "IMU {}: residual after {after}", k + 1);
     }
+    // The z proof masses found where they are, to 0.1 mm of the 0.9 mm
+    // (less the offsets' common translation, which the refinement removes
+    // since w_O absorbs it; their common scale is zero here).
+    let mean_b = imus.iter().map(|m| m.imu.array_from_sensor * Z_OFFSET).sum::<Vector3<f64>>() / 24.0;
+    for (k, tr) in triads.iter().enumerate() {
+        let rows = tr["element_offsets_m"].as_array().unwrap();
+        let to_sensor = imus[k].imu.array_from_sensor.transpose();
+        for (j, row) in rows.iter().enumerate() {
+            let want = if j == 2 { Z_OFFSET } else { Vector3::zeros() } - to_sensor * mean_b;
+            let got = vec3(row);
+            assert!((got - want).norm() < 1e-4, "IMU {} element {j}: offset {got} vs {want}", k + 1);
+        }
+    }
     let delay = file["accel_delay_s"].as_float().expect("a delay estimate");
     assert!((delay - DELAY_S).abs() < 0.05 * DELAY_S, "delay {delay} s vs {DELAY_S} s");
     // Replay with and without the delay: the aligned rate is closer to the gyros.
     let static_only = dir.join("static.toml");
     let text = std::fs::read_to_string(&cal).unwrap();
-    let lines: Vec<&str> = text.lines().filter(|l| !l.starts_with("accel_delay_s")).collect();
+    let lines: Vec<&str> =
+        text.lines().filter(|l| !l.starts_with("accel_delay_s") && !l.starts_with("element_offsets_m")).collect();
     std::fs::write(&static_only, lines.join("\n")).unwrap();
     let medians = |calibration: &std::path::Path, name: &str| {
         let report = dir.join(name);
@@ -164,10 +186,10 @@ fn val_calibrate_recovers_each_imus_own_biases() {
         bands.iter().filter_map(|b| b["median_rel_error"].as_f64()).collect::<Vec<_>>()
     };
     let (without, with) = (medians(&static_only, "static"), medians(&cal, "aligned"));
-    println!("median relative rate error per band, static only {without:?}, with the delay {with:?}");
+    println!("median relative rate error per band, static only {without:?}, with positions and delay {with:?}");
     assert_eq!(with.len(), 3, "every band has samples");
     for (b, (w0, w1)) in without.iter().zip(&with).enumerate() {
-        assert!(*w1 < 0.5 * w0, "band {b}: {w1} with the delay vs {w0} without");
+        assert!(*w1 < 0.5 * w0, "band {b}: {w1} with positions and delay vs {w0} without");
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -1,10 +1,13 @@
 //! `abins calibrate`: static poses found in a log → per-triad accelerometer
-//! calibration (bias, scale, non-orthogonality) and gyro bias → a
-//! calibration file for `abins replay --calibration`.
+//! calibration (bias, scale, non-orthogonality) and gyro bias; then, from
+//! the log's fast rotations, each accelerometer's position and the
+//! accelerometers' delay behind the gyros → a calibration file for `abins
+//! replay --calibration`.
 
 use abins_replay::{ArrayLogReader, GeometryFile, ReaderOptions, save_calibration};
 use abins_sensor_model::{
-    Calibration, CalibrationConfig, StaticDetectorConfig, StaticPose, StaticPoseDetector, calibrate,
+    ArrayKinematics, Calibration, CalibrationConfig, PositionRefinement, StaticDetectorConfig, StaticPose,
+    StaticPoseDetector, calibrate,
 };
 use anyhow::{Context, bail};
 use nalgebra::Vector3;
@@ -32,10 +35,11 @@ pub struct Args {
     /// Static-pose detection: shortest pose, s.
     #[arg(long, default_value_t = 5.0)]
     pub min_pose_s: f64,
-    /// Do not estimate the accelerometer-to-gyro delay from the dynamic part.
+    /// Only the static calibration: no element positions or accelerometer
+    /// delay from the dynamic part of the log.
     #[arg(long)]
-    pub no_delay: bool,
-    /// Delay estimation: reading noise σ the recursive solver assumes, m/s².
+    pub static_only: bool,
+    /// Dynamic part: reading noise σ the recursive solver assumes, m/s².
     #[arg(long, default_value_t = 0.05, value_name = "MPS2")]
     pub sigma: f64,
     #[command(flatten)]
@@ -109,8 +113,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             c.accel_bias_mps2[2]
         );
     }
-    if !a.no_delay {
-        cal.accel_delay_s = accel_delay(&a, &geometry, &cal)?;
+    if !a.static_only {
+        dynamic_refinement(&a, &geometry, &mut cal)?;
     }
     save_calibration(&a.out, &cal, a.input.file_name().and_then(|n| n.to_str()))?;
     eprintln!("wrote {}", a.out.display());
@@ -159,24 +163,97 @@ fn own_gyro_means(input: &std::path::Path, geometry: &GeometryFile, poses: &mut 
     Ok(())
 }
 
-/// Estimate the accelerometers' delay behind the gyros (see
-/// `abins_angular_rate::delay`) on the log's dynamic part: the recursive
-/// solver runs over the calibrated readings exactly as `abins replay
-/// --solver recursive` would (gyros used for the sign at the first sample
-/// only), and its ω̂, ε̂ are compared with the calibrated gyro mean on the
-/// samples in the rate bands of the report, gyros unsaturated. Prints the
-/// estimate and what it gains on this log; `None` without enough motion.
-fn accel_delay(a: &Args, geometry: &GeometryFile, cal: &Calibration) -> anyhow::Result<Option<f64>> {
+/// Passes of the dynamic refinement (each: the solver over the whole log).
+const DYNAMIC_PASSES: usize = 3;
+/// Samples whose accelerometric rate is within this fraction of the gyros'
+/// refine the positions.
+const POSITION_GATE: f64 = 0.25;
+
+/// The dynamic part of the calibration, on the log's samples in the rate
+/// bands of the report with the gyros unsaturated: the recursive solver
+/// runs over the calibrated readings exactly as `abins replay --solver
+/// recursive` would (gyros used for the sign at the first sample only).
+/// Each pass refines the elements' positions from the solver's kinematics
+/// (`abins_sensor_model::refinement`), then the last estimates the
+/// accelerometers' delay behind the gyros (`abins_angular_rate::delay`).
+/// Writes both into `cal` and prints what each step gains on this log.
+fn dynamic_refinement(a: &Args, geometry: &GeometryFile, cal: &mut Calibration) -> anyhow::Result<()> {
+    let g = geometry.geometry();
+    let mut refined = g.clone();
+    for pass in 0..=DYNAMIC_PASSES {
+        let (positions, delay, used) = solver_pass(a, geometry, &refined, cal)?;
+        let Some(est) = delay.estimate() else {
+            println!("  dynamic refinement: not done ({} samples in the rate bands)", delay.len());
+            return Ok(());
+        };
+        let median_rel = |d: f64| {
+            let mut e: Vec<f64> = used
+                .iter()
+                .map(|(w, eps, wg)| (abins_angular_rate::delay::align_rate(w, eps, d) - wg).norm() / wg.norm())
+                .collect();
+            let mid = e.len() / 2;
+            *e.select_nth_unstable_by(mid, f64::total_cmp).1
+        };
+        let offsets = positions.solve(true).context("position refinement")?;
+        println!(
+            "  pass {pass}: {} samples at 300-2000 deg/s, reading residual {:.3} m/s2 RMS; median \
+             |w_accel - w_gyro|/|w_gyro| {:.1} %, {:.1} % with the delay {:.3} ± {:.3} ms",
+            est.samples,
+            offsets.residual_rms_before_mps2,
+            100.0 * median_rel(0.0),
+            100.0 * median_rel(est.delay_s),
+            est.delay_s * 1e3,
+            est.std_s * 1e3
+        );
+        if pass == DYNAMIC_PASSES {
+            cal.accel_delay_s = Some(est.delay_s);
+            break;
+        }
+        let mut elements = refined.elements().to_vec();
+        for (e, d) in elements.iter_mut().zip(&offsets.offsets_m) {
+            e.position_m += d;
+        }
+        refined = g.with_elements(elements)?;
+    }
+    // Offsets from the nominal geometry, per triad in its sensor frame.
+    for (tc, triad) in cal.triads.iter_mut().zip(g.triads()) {
+        let to_sensor = triad.imu.array_from_sensor.transpose();
+        let mut rows = [[0.0; 3]; 3];
+        for (j, i) in triad.element_range().enumerate() {
+            rows[j] = (to_sensor * (refined.elements()[i].position_m - g.elements()[i].position_m)).into();
+        }
+        tc.element_offsets_m = Some(rows);
+    }
+    println!("  element offsets from the IMU position, sensor frame, mm (x, y, z accelerometer):");
+    for (t, tc) in cal.triads.iter().enumerate() {
+        let o = tc.element_offsets_m.expect("just set");
+        let mm = |r: [f64; 3]| format!("[{:+.2}, {:+.2}, {:+.2}]", r[0] * 1e3, r[1] * 1e3, r[2] * 1e3);
+        println!("  {:>5}  {}  {}  {}", t + 1, mm(o[0]), mm(o[1]), mm(o[2]));
+    }
+    Ok(())
+}
+
+/// One pass of the recursive solver over the log with `refined` positions:
+/// the position normal equations (on `refined`), the delay fit, and the
+/// (ω̂, ε̂, ω_gyro) triples of the samples used.
+type Triples = Vec<(Vector3<f64>, Vector3<f64>, Vector3<f64>)>;
+fn solver_pass(
+    a: &Args,
+    geometry: &GeometryFile,
+    refined: &abins_sensor_model::ArrayGeometry,
+    cal: &Calibration,
+) -> anyhow::Result<(PositionRefinement, abins_angular_rate::delay::DelayFit, Triples)> {
     use crate::pipeline::{RATE_BANDS_DPS, SolverChoice, build_solver};
     let g = geometry.geometry();
-    let mut solver = build_solver(SolverChoice::Recursive, g, a.sigma, None, &a.tuning)?;
+    let mut solver = build_solver(SolverChoice::Recursive, refined, a.sigma, None, &a.tuning)?;
     let gyro_bias_b = cal.mean_gyro_bias_b(g);
     let mut reader = ArrayLogReader::open(&a.input, geometry, ReaderOptions::for_geometry(geometry))?;
-    let mut fit = abins_angular_rate::delay::DelayFit::new();
+    let mut positions = PositionRefinement::new(refined);
+    let mut delay = abins_angular_rate::delay::DelayFit::new();
     let mut used = Vec::new();
     let (mut last, mut anchored) = (None, false);
     while let Some(mut s) = reader.next_sample()? {
-        let Some(w_gyro) = s.gyro_truth_b.map(|w| w - gyro_bias_b) else { return Ok(None) };
+        let Some(w_gyro) = s.gyro_truth_b.map(|w| w - gyro_bias_b) else { break };
         cal.correct_readings(g, &mut s.readings_mps2)?;
         if !anchored {
             solver.set_rate_prior(w_gyro);
@@ -190,30 +267,16 @@ fn accel_delay(a: &Args, geometry: &GeometryFile, cal: &Calibration) -> anyhow::
         let dps = w_gyro.norm().to_degrees();
         let in_bands = RATE_BANDS_DPS.iter().any(|(lo, hi)| dps >= *lo && dps < *hi);
         if let (true, false, Some(eps)) = (in_bands, s.gyro_saturated, sol.epsilon_b) {
-            fit.add(&sol.omega_ib_b, &eps, &w_gyro);
+            delay.add(&sol.omega_ib_b, &eps, &w_gyro);
+            // Positions from the samples the solver got about right (the
+            // gyros say which): a flipped sign or a transient is an outlier
+            // that plain least squares would follow.
+            if (sol.omega_ib_b - w_gyro).norm() < POSITION_GATE * w_gyro.norm() {
+                let kin = ArrayKinematics { f_o_b: sol.f_o_b, omega_ib_b: sol.omega_ib_b, epsilon_b: eps };
+                positions.add(&s.readings_mps2, &kin)?;
+            }
             used.push((sol.omega_ib_b, eps, w_gyro));
         }
     }
-    let Some(est) = fit.estimate() else {
-        println!("  accelerometer delay: not estimated ({} samples in the rate bands)", fit.len());
-        return Ok(None);
-    };
-    let median_rel = |d: f64| {
-        let mut e: Vec<f64> = used
-            .iter()
-            .map(|(w, eps, wg)| (abins_angular_rate::delay::align_rate(w, eps, d) - wg).norm() / wg.norm())
-            .collect();
-        let mid = e.len() / 2;
-        *e.select_nth_unstable_by(mid, f64::total_cmp).1
-    };
-    println!(
-        "  accelerometer delay behind the gyros: {:.3} ± {:.3} ms ({} samples at 300-2000 deg/s); \
-         median |w_accel - w_gyro|/|w_gyro| on this log {:.1} % -> {:.1} % aligned",
-        est.delay_s * 1e3,
-        est.std_s * 1e3,
-        est.samples,
-        100.0 * median_rel(0.0),
-        100.0 * median_rel(est.delay_s)
-    );
-    Ok(Some(est.delay_s))
+    Ok((positions, delay, used))
 }

@@ -335,7 +335,13 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
     // The sign of ω (SPEC §8) is anchored once, by the gyro at the first
     // sample where there is one, else by the truth; never again after.
     let prior = first.gyro_b.or_else(|| truth.as_ref().map(|t| t.state_at(first.time_s).omega_ib_b));
-    let solver = build_solver(solver_choice, geometry.geometry(), a.sigma, prior, &a.tuning)?;
+    // The solver (and the CRB) see each accelerometer where the calibration
+    // puts it; the readings keep the file's geometry order.
+    let solver_geometry = match &calibration {
+        Some(c) => c.calibration.refined_geometry(geometry.geometry())?,
+        None => geometry.geometry().clone(),
+    };
+    let solver = build_solver(solver_choice, &solver_geometry, a.sigma, prior, &a.tuning)?;
     // The calibration's accelerometer delay, applied where the solver gives ε.
     let accel_delay_s = calibration
         .as_ref()
@@ -375,7 +381,7 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
     let (mut samples_read, mut gyro_saturated_samples) = (0u64, 0u64);
     let mut gaps = Gaps::default();
     let mut degraded = Degraded::default();
-    let mut bands = crate::pipeline::RateBands::new(geometry.geometry(), a.sigma);
+    let mut bands = crate::pipeline::RateBands::new(&solver_geometry, a.sigma);
     let mut shortest_dt = f64::INFINITY;
     let first_time_s = first.time_s;
     let mut last_time_s = first.time_s;

@@ -734,6 +734,11 @@ pub struct TriadCalibration {
     pub residual_rms_before_mps2: f64,
     /// RMS of `|f_p| − g` after correction, m/s².
     pub residual_rms_after_mps2: f64,
+    /// Offsets of the x, y and z accelerometers (rows) from the IMU's
+    /// nominal position, sensor frame, m: where the three proof masses
+    /// really are (see [`crate::refinement`]). `None`: at the nominal position.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub element_offsets_m: Option<[[f64; 3]; 3]>,
 }
 
 impl TriadCalibration {
@@ -745,6 +750,7 @@ impl TriadCalibration {
             gyro_bias_rad_s: None,
             residual_rms_before_mps2: 0.0,
             residual_rms_after_mps2: 0.0,
+            element_offsets_m: None,
         }
     }
 
@@ -821,6 +827,13 @@ impl Calibration {
                     reason: "must be finite",
                 });
             }
+            if let Some(bad) = t.element_offsets_m.iter().flatten().flatten().copied().find(|x| !(x.abs() <= 0.05)) {
+                return Err(SensorError::InvalidParameter {
+                    name: "element_offsets_m",
+                    value: bad,
+                    reason: "must be finite and within ±0.05 m",
+                });
+            }
             let det = t.correction_matrix().determinant();
             if !(det > 0.0) {
                 return Err(SensorError::InvalidParameter {
@@ -851,6 +864,27 @@ impl Calibration {
         omega_sensor_rad_s: &Vector3<f64>,
     ) -> Result<Vector3<f64>, SensorError> {
         Ok(self.triad(triad)?.correct_gyro(omega_sensor_rad_s))
+    }
+
+    /// `geometry` with each triad's elements moved by their
+    /// `element_offsets_m` (unchanged where a triad has none).
+    pub fn refined_geometry(&self, geometry: &ArrayGeometry) -> Result<ArrayGeometry, SensorError> {
+        if self.triads.len() != geometry.triads().len() {
+            return Err(SensorError::ReadingCount {
+                what: "calibrated triads",
+                expected: geometry.triads().len(),
+                got: self.triads.len(),
+            });
+        }
+        let mut elements = geometry.elements().to_vec();
+        for (cal, triad) in self.triads.iter().zip(geometry.triads()) {
+            if let Some(offsets) = &cal.element_offsets_m {
+                for (j, i) in triad.element_range().enumerate() {
+                    elements[i].position_m += triad.imu.array_from_sensor * Vector3::from(offsets[j]);
+                }
+            }
+        }
+        geometry.with_elements(elements)
     }
 
     /// The triads' gyro biases rotated into array axes and averaged: the
@@ -937,6 +971,7 @@ pub fn calibrate(
             gyro_bias_rad_s: (weight > 0).then(|| (gyro_sum / weight as f64).into()),
             residual_rms_before_mps2: fit.residual_rms_before_mps2,
             residual_rms_after_mps2: fit.residual_rms_after_mps2,
+            element_offsets_m: None,
         });
     }
     Ok(Calibration { gravity_mps2: config.gravity_mps2, poses: poses.len(), accel_delay_s: None, triads })

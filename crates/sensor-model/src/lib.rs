@@ -9,6 +9,7 @@ pub mod gyro;
 pub mod installation;
 pub mod measurement;
 pub mod observability;
+pub mod refinement;
 pub mod simulator;
 
 pub use calibration::{
@@ -26,6 +27,7 @@ pub use installation::{
 };
 pub use measurement::{ArrayKinematics, design_row, ideal_reading, ideal_readings, unknowns_of};
 pub use observability::{Observability, RankReport, observability};
+pub use refinement::{PositionOffsets, PositionRefinement};
 pub use simulator::{
     ArrayReadings, ElementErrors, ErrorSpec, SensorArraySimulator, TriadErrorModel, white_noise_sigma,
 };
