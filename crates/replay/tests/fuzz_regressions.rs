@@ -92,11 +92,10 @@ fn regress_geometry_findings_round_trip() {
     assert!(!files.is_empty(), "fuzz/regressions/geometry_file is empty");
     for path in files {
         let Ok(text) = std::fs::read_to_string(&path) else { continue };
-        for parsed in [GeometryFile::parse(&text, &path), GeometryFile::from_mimu_json(&text, &path)] {
-            if let Ok(g) = parsed {
-                let again = GeometryFile::parse(&g.to_toml(), &path).unwrap();
-                assert_eq!(again, g, "{}", path.display());
-            }
+        let parsed = [GeometryFile::parse(&text, &path), GeometryFile::from_mimu_json(&text, &path)];
+        for g in parsed.into_iter().flatten() {
+            let again = GeometryFile::parse(&g.to_toml(), &path).unwrap();
+            assert_eq!(again, g, "{}", path.display());
         }
     }
 }
