@@ -7,12 +7,15 @@
 //! source = "exp1.mcap"            # the log it was estimated from (informative)
 //! gravity_mps2 = 9.81
 //! poses = 20
+//! accel_delay_s = 0.00139         # optional: accelerometers behind the gyros
 //! [[triads]]                      # one per triad, geometry order
 //! accel_correction = [[1.002, 0.001, 0.0], [0.001, 0.998, 0.0], [0.0, 0.0, 1.0]]   # T: f = T (y - b)
 //! accel_bias_mps2 = [-0.31, 0.12, -0.05]
 //! gyro_bias_rad_s = [0.01, -0.02, 0.0]
 //! residual_rms_before_mps2 = 0.3
 //! residual_rms_after_mps2 = 0.002
+//! # optional: x, y, z accelerometer offsets from the IMU position, sensor frame, m
+//! element_offsets_m = [[0.0, 0.0002, 0.0], [0.0001, -0.0002, 0.0], [0.0006, 0.0006, 0.0001]]
 //! ```
 
 use crate::error::ReplayError;
@@ -94,6 +97,15 @@ mod tests {
         c.triads[1].accel_bias_mps2 = [0.1, -0.2, 0.3];
         save_calibration(&p, &c, Some("log.mcap")).unwrap();
         assert_eq!(load_calibration(&p, 2).unwrap(), c);
+        // The optional dynamic-calibration fields round-trip too.
+        c.accel_delay_s = Some(1.39e-3);
+        c.triads[0].element_offsets_m = Some([[0.0, 2e-4, 0.0], [1e-4, 0.0, 0.0], [6e-4, 6.5e-4, 1e-4]]);
+        save_calibration(&p, &c, None).unwrap();
+        assert_eq!(load_calibration(&p, 2).unwrap(), c);
+        let text = std::fs::read_to_string(&p).unwrap().replace("0.00139", "0.5");
+        std::fs::write(&p, text).unwrap();
+        assert!(load_calibration(&p, 2).unwrap_err().to_string().contains("accel_delay_s"));
+        save_calibration(&p, &c, None).unwrap();
         let msg = load_calibration(&p, 8).unwrap_err().to_string();
         assert!(msg.contains("c.toml") && msg.contains("8"), "{msg}");
         std::fs::write(&p, "format = \"abins-calibration\"\nversion = 9\n").unwrap();
