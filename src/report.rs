@@ -63,8 +63,18 @@ pub struct ReportWriter {
     dir: PathBuf,
     csv: AtomicFile,
     origin: Option<NavState>,
-    plots: [Thinned; 12],
+    /// Time of the first row: plots run from 0 (log stamps are often epoch
+    /// times, whose tick labels would all read the same).
+    t0_s: Option<f64>,
+    plots: [Thinned; PLOTS],
 }
+
+/// Plotted series: 0..8 errors (see `add`), 8..11 tracks, 11 |ω_accel|,
+/// 12 |ω_gyro| over time, 13 relative rate error against |ω_gyro|.
+const PLOTS: usize = 14;
+
+/// Below this gyro rate the relative error is not plotted (it diverges).
+const MIN_SCATTER_RATE_DPS: f64 = 30.0;
 
 const CSV_HEADER: &str = "time,wx_accel,wy_accel,wz_accel,wx_gyro,wy_gyro,wz_gyro,wx_truth,wy_truth,wz_truth,\
 rate_err_vs_gyro_dps,rate_err_vs_truth_dps,att_err_vs_gyro_deg,att_err_vs_truth_deg,\
@@ -78,7 +88,7 @@ impl ReportWriter {
             .with_context(|| format!("{}: cannot create the report directory", dir.display()))?;
         let mut csv = AtomicFile::create(&dir.join("timeseries.csv"))?;
         writeln!(csv.writer(), "{CSV_HEADER}").with_context(|| format!("{}: write", dir.display()))?;
-        Ok(ReportWriter { dir: dir.to_owned(), csv, origin: None, plots: Default::default() })
+        Ok(ReportWriter { dir: dir.to_owned(), csv, origin: None, t0_s: None, plots: Default::default() })
     }
 
     /// Add one sample.
@@ -129,13 +139,21 @@ impl ReportWriter {
 
         // Plots: errors against time, and the track in local north/east metres.
         let origin = *self.origin.get_or_insert(r.truth.unwrap_or(r.accel));
-        let t = r.time_s;
+        let t = r.time_s - *self.t0_s.get_or_insert(r.time_s);
         for (k, v) in [values[10], values[11], values[12], values[13], values[14], values[15], values[16], values[17]]
             .into_iter()
             .enumerate()
         {
             if v.is_finite() {
                 self.plots[k].push(t, v);
+            }
+        }
+        self.plots[11].push(t, r.omega_accel.norm().to_degrees());
+        if let Some(w) = r.omega_gyro {
+            let dps = w.norm().to_degrees();
+            self.plots[12].push(t, dps);
+            if dps >= MIN_SCATTER_RATE_DPS {
+                self.plots[13].push(dps, (r.omega_accel - w).norm() / w.norm());
             }
         }
         let ne = |s: &NavState| {
@@ -198,12 +216,35 @@ impl ReportWriter {
             }
             let chart = Chart {
                 title: title.into(),
-                x_label: "time, s".into(),
+                x_label: "time since the first sample, s".into(),
                 y_label: y_label.into(),
                 series: s,
                 ..Default::default()
             };
             chart.write_png(&self.dir.join(file), 1000, 560)?;
+        }
+        // The accelerometric rate against the gyros: over time, and the
+        // relative error against the rate (the real-array evaluation).
+        if !p[12].points.is_empty() {
+            let chart = Chart {
+                title: "Angular rate magnitude: accelerometers alone and gyros".into(),
+                x_label: "time since the first sample, s".into(),
+                y_label: "|w|, deg/s".into(),
+                series: vec![series("accelerometric", &p[11]), series("gyro", &p[12])],
+                ..Default::default()
+            };
+            chart.write_png(&self.dir.join("rate.png"), 1000, 560)?;
+        }
+        if !p[13].points.is_empty() {
+            let chart = Chart {
+                title: "Relative rate error against the gyro rate".into(),
+                x_label: "|w_gyro|, deg/s".into(),
+                y_label: "|w_accel - w_gyro| / |w_gyro|".into(),
+                log_y: true,
+                series: vec![Series { name: "samples".into(), points: p[13].points.clone(), mark: Mark::Dots }],
+                ..Default::default()
+            };
+            chart.write_png(&self.dir.join("rate_error_vs_rate.png"), 1000, 560)?;
         }
         let track: Vec<Series> = [(8, "accelerometric"), (9, "gyro-based"), (10, "truth")]
             .iter()
