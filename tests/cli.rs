@@ -83,6 +83,8 @@ fn regress_demo_runs_and_writes_logs_outputs_and_reports() {
             "summary.json",
             "timeseries.csv",
             "rate_error.png",
+            "rate.png",
+            "rate_error_vs_rate.png",
             "attitude_error.png",
             "position_error.png",
             "trajectory.png",
