@@ -35,6 +35,17 @@ fn scale(k: usize) -> Vector3<f64> {
     Vector3::new(1.0 + 0.004 * k as f64, 1.0 - 0.003 * k as f64, 1.0 + 0.01)
 }
 
+/// IMU `k`'s message for the true specific force and rate in its sensor
+/// frame: its scale and bias errors, and the small noise `wobble` draws.
+fn measured(k: usize, t: f64, f_s: Vector3<f64>, w_s: Vector3<f64>, wobble: &mut impl FnMut() -> f64) -> Imu {
+    Imu {
+        header: Header::at(t, "imu"),
+        linear_acceleration: f_s.component_mul(&scale(k)) + bias_accel(k) + Vector3::repeat(wobble()),
+        angular_velocity: w_s + bias_gyro(k) + Vector3::repeat(0.1 * wobble()),
+        ..Default::default()
+    }
+}
+
 #[test]
 fn val_calibrate_recovers_each_imus_own_biases() {
     let dir = scratch("calibrate-e2e");
@@ -73,15 +84,7 @@ fn val_calibrate_recovers_each_imus_own_biases() {
             let f_b = c_nb.inverse() * Vector3::new(0.0, 0.0, -G);
             for (k, imu) in imus.iter().enumerate() {
                 let rot = imu.imu.array_from_sensor.transpose();
-                let f_s = (rot * f_b).component_mul(&scale(k)) + bias_accel(k) + Vector3::repeat(wobble());
-                let w_s = rot * w_b + bias_gyro(k) + Vector3::repeat(0.1 * wobble());
-                let msg = Imu {
-                    header: Header::at(t, "imu"),
-                    angular_velocity: w_s,
-                    linear_acceleration: f_s,
-                    ..Default::default()
-                };
-                out.write(&channels[k], t, &msg).unwrap();
+                out.write(&channels[k], t, &measured(k, t, rot * f_b, rot * w_b, &mut wobble)).unwrap();
             }
             t += dt;
         }
@@ -102,15 +105,7 @@ fn val_calibrate_recovers_each_imus_own_biases() {
                     imu.imu.position_m + imu.imu.array_from_sensor * if j == 2 { Z_OFFSET } else { Vector3::zeros() };
                 (rot * (f_b + e_a.cross(&r) + w_a.cross(&w_a.cross(&r))))[j]
             });
-            let f_s = a_s.component_mul(&scale(k)) + bias_accel(k) + Vector3::repeat(wobble());
-            let w_s = rot * omega(t - t0) + bias_gyro(k);
-            let msg = Imu {
-                header: Header::at(t, "imu"),
-                angular_velocity: w_s,
-                linear_acceleration: f_s,
-                ..Default::default()
-            };
-            out.write(&channels[k], t, &msg).unwrap();
+            out.write(&channels[k], t, &measured(k, t, a_s, rot * omega(t - t0), &mut wobble)).unwrap();
         }
         t += dt;
     }
