@@ -131,7 +131,10 @@ fn regress_dropped_duplicated_reordered_and_nan_messages() {
         write(&log, msgs);
         let ok = check(&log, &dir, name).is_some();
         println!("{name}: {}", if ok { "replayed, damage counted" } else { "refused" });
-        if *name != "reorder" {
+        if *name == "reorder" {
+            // Per-topic stamps must increase: a swap is refused, by name (checked in `check`).
+            assert!(!ok, "reorder: two swapped stamps were accepted");
+        } else {
             assert!(ok, "{name}: skippable damage must not stop the replay");
             let summary = summary(&dir.join(format!("{name}.report")));
             let skipped: u64 =

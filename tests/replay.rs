@@ -239,10 +239,26 @@ fn regress_rest_is_reported_as_below_effective_use() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// Every number in a summary is finite (JSON has no NaN: serde writes
-/// `null`, so a `null` where a number belongs fails too).
+/// Every number in a summary is finite. serde writes NaN and infinity as
+/// `null`, so `null` fails too, except under the keys that are options by
+/// design (no truth in the log, no gap, no delay, an empty band).
 fn assert_all_finite(v: &serde_json::Value, at: &str) {
+    const OPTIONAL: [&str; 9] = [
+        "first_at_s",
+        "truth",
+        "accel_vs_truth",
+        "gyro_vs_truth",
+        "accel_delay_s",
+        "rate_bands",
+        "median_rel_error",
+        "p90_rel_error",
+        "median_rel_sqrt_crb",
+    ];
     match v {
+        serde_json::Value::Null => {
+            let key = at.rsplit('.').next().unwrap_or(at);
+            assert!(OPTIONAL.contains(&key), "{at} is null: a NaN or infinity was written");
+        }
         serde_json::Value::Number(n) => assert!(n.as_f64().is_some_and(f64::is_finite), "{at}: {n}"),
         serde_json::Value::Array(a) => {
             a.iter().enumerate().for_each(|(i, x)| assert_all_finite(x, &format!("{at}[{i}]")))
@@ -270,7 +286,7 @@ fn regress_saturated_accelerometers_are_counted_as_degraded() {
     let saturated = summary["degraded"]["accel_saturated"].as_u64().unwrap();
     let read = summary["samples_read"].as_u64().unwrap();
     assert!(saturated > read / 2 && saturated <= read, "{saturated} of {read}: {summary}");
-    assert_all_finite(&summary["comparison"], "comparison");
+    assert_all_finite(&summary, "summary");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -295,6 +311,17 @@ fn regress_a_huge_gap_is_refused_by_name() {
     let err = stderr(&o);
     assert!(err.contains("gap.mcap") && err.contains("86400.001 s gap") && err.contains("--max-gap"), "{err}");
     assert!(!report.join("summary.json").exists());
+    // The same between the first two samples (where no sample interval is
+    // known yet), and a --max-gap that is not a duration.
+    write_array_log(&log, 300, |k, t, _| {
+        if k >= 1 {
+            *t += 86_400_000_000_000;
+        }
+    });
+    let o = abins(&["replay", s(&log), "--quiet", "--lat", "10", "--lon", "20"]);
+    assert!(!o.status.success() && stderr(&o).contains("--max-gap"), "{}", stderr(&o));
+    let o = abins(&["replay", s(&log), "--quiet", "--max-gap", "NaN", "--lat", "10", "--lon", "20"]);
+    assert!(!o.status.success() && stderr(&o).contains("--max-gap must be"), "{}", stderr(&o));
     // A 2 s gap with --max-gap 10 is integrated across, counted, and finite.
     write_array_log(&log, 300, |k, t, _| {
         if k >= 150 {

@@ -87,7 +87,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         }
     }
     poses.extend(detector.finish());
-    own_gyro_means(&a.input, &geometry, &mut poses)?;
+    // With a reference gyro topic, that gyro is the truth the biases correct;
+    // otherwise each IMU's own gyro.
+    if geometry.reference_gyro_topic().is_none() {
+        own_gyro_means(&a.input, &geometry, &mut poses)?;
+    }
     println!("{}: {} static poses", a.input.display(), poses.len());
     for (i, p) in poses.iter().enumerate() {
         println!(
@@ -115,6 +119,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     }
     if !a.static_only {
         dynamic_refinement(&a, &geometry, &mut cal)?;
+        // A refinement that went wrong (offsets beyond 5 cm, a delay beyond
+        // 0.1 s) must not produce a file replay refuses: keep the static part.
+        if let Err(e) = cal.validate() {
+            println!("  dynamic refinement discarded ({e}); the file holds the static calibration");
+            cal.accel_delay_s = None;
+            cal.triads.iter_mut().for_each(|t| t.element_offsets_m = None);
+        }
     }
     save_calibration(&a.out, &cal, a.input.file_name().and_then(|n| n.to_str()))?;
     eprintln!("wrote {}", a.out.display());
@@ -163,24 +174,28 @@ fn own_gyro_means(input: &std::path::Path, geometry: &GeometryFile, poses: &mut 
     Ok(())
 }
 
-/// Passes of the dynamic refinement (each: the solver over the whole log).
-const DYNAMIC_PASSES: usize = 3;
+/// Position updates of the dynamic refinement; each needs one run of the
+/// solver over the log, and one more run measures the result and fits the
+/// delay.
+const POSITION_UPDATES: usize = 3;
 /// Samples whose accelerometric rate is within this fraction of the gyros'
 /// refine the positions.
 const POSITION_GATE: f64 = 0.25;
 
 /// The dynamic part of the calibration, on the log's samples in the rate
 /// bands of the report with the gyros unsaturated: the recursive solver
-/// runs over the calibrated readings exactly as `abins replay --solver
-/// recursive` would (gyros used for the sign at the first sample only).
-/// Each pass refines the elements' positions from the solver's kinematics
-/// (`abins_sensor_model::refinement`), then the last estimates the
+/// runs over the calibrated readings as `abins replay --solver recursive`
+/// does (gyros used for the sign at the first sample only). Each of the
+/// first [`POSITION_UPDATES`] runs refines the elements' positions from the
+/// solver's kinematics (`abins_sensor_model::refinement`); the last fits the
 /// accelerometers' delay behind the gyros (`abins_angular_rate::delay`).
 /// Writes both into `cal` and prints what each step gains on this log.
+/// Too little motion leaves `cal` static, with a message, not an error.
 fn dynamic_refinement(a: &Args, geometry: &GeometryFile, cal: &mut Calibration) -> anyhow::Result<()> {
     let g = geometry.geometry();
     let mut refined = g.clone();
-    for pass in 0..=DYNAMIC_PASSES {
+    let mut updates = 0;
+    for run in 0..=POSITION_UPDATES {
         let (positions, delay, used) = solver_pass(a, geometry, &refined, cal)?;
         let Some(est) = delay.estimate() else {
             println!("  dynamic refinement: not done ({} samples in the rate bands)", delay.len());
@@ -194,26 +209,38 @@ fn dynamic_refinement(a: &Args, geometry: &GeometryFile, cal: &mut Calibration) 
             let mid = e.len() / 2;
             *e.select_nth_unstable_by(mid, f64::total_cmp).1
         };
-        let offsets = positions.solve(true).context("position refinement")?;
+        let offsets = positions.solve(true);
         println!(
-            "  pass {pass}: {} samples at 300-2000 deg/s, reading residual {:.3} m/s2 RMS; median \
+            "  run {run}: {} samples at 300-2000 deg/s ({} for the positions); median \
              |w_accel - w_gyro|/|w_gyro| {:.1} %, {:.1} % with the delay {:.3} ± {:.3} ms",
             est.samples,
-            offsets.residual_rms_before_mps2,
+            positions.samples(),
             100.0 * median_rel(0.0),
             100.0 * median_rel(est.delay_s),
             est.delay_s * 1e3,
             est.std_s * 1e3
         );
-        if pass == DYNAMIC_PASSES {
-            cal.accel_delay_s = Some(est.delay_s);
+        cal.accel_delay_s = Some(est.delay_s);
+        if run == POSITION_UPDATES {
             break;
         }
+        let offsets = match offsets {
+            Ok(o) => o,
+            Err(e) => {
+                println!("  element positions: not refined further ({e})");
+                break;
+            }
+        };
+        println!("         reading residual before this update {:.3} m/s2 RMS", offsets.residual_rms_before_mps2);
         let mut elements = refined.elements().to_vec();
         for (e, d) in elements.iter_mut().zip(&offsets.offsets_m) {
             e.position_m += d;
         }
         refined = g.with_elements(elements)?;
+        updates += 1;
+    }
+    if updates == 0 {
+        return Ok(());
     }
     // Offsets from the nominal geometry, per triad in its sensor frame.
     for (tc, triad) in cal.triads.iter_mut().zip(g.triads()) {
@@ -253,17 +280,21 @@ fn solver_pass(
     let mut used = Vec::new();
     let (mut last, mut anchored) = (None, false);
     while let Some(mut s) = reader.next_sample()? {
-        let Some(w_gyro) = s.gyro_truth_b.map(|w| w - gyro_bias_b) else { break };
         cal.correct_readings(g, &mut s.readings_mps2)?;
-        if !anchored {
-            solver.set_rate_prior(w_gyro);
+        let w_gyro = s.gyro_truth_b.map(|w| w - gyro_bias_b);
+        if let (false, Some(w)) = (anchored, w_gyro) {
+            solver.set_rate_prior(w);
             anchored = true;
         }
-        let dt = last.map_or(0.016, |t| s.time_s - t);
+        // The same first interval as replay (`Chains`), which only matters
+        // for the filter's first prediction.
+        let dt = last.map_or(1e-3, |t| s.time_s - t);
         last = Some(s.time_s);
         let sol = solver
             .step(&s.readings_mps2, dt)
             .with_context(|| format!("{}: recursive solver at t = {} s", a.input.display(), s.time_s))?;
+        // A sample without its gyro reading steps the solver but fits nothing.
+        let Some(w_gyro) = w_gyro else { continue };
         let dps = w_gyro.norm().to_degrees();
         let in_bands = RATE_BANDS_DPS.iter().any(|(lo, hi)| dps >= *lo && dps < *hi);
         if let (true, false, Some(eps)) = (in_bands, s.gyro_saturated, sol.epsilon_b) {

@@ -296,6 +296,9 @@ fn embedded_truth(path: &Path) -> anyhow::Result<Option<Trajectory>> {
 
 /// Run the replay; returns the summary (also written to the report).
 pub fn replay(a: &Args) -> anyhow::Result<Summary> {
+    if !(a.max_gap > 0.0 && a.max_gap.is_finite()) {
+        bail!("--max-gap must be a positive number of seconds, got {}", a.max_gap);
+    }
     let is_mcap = a.input.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
     let geometry = match (&a.geometry, is_mcap) {
         (Some(g), _) => GeometryFile::load(g)?,
@@ -391,16 +394,16 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         if samples_read > 0 {
             let dt = s.time_s - last_time_s;
             shortest_dt = shortest_dt.min(dt);
+            if dt > a.max_gap {
+                bail!(
+                    "{}: {dt} s gap before t = {} s is longer than --max-gap {} s: the chains cannot \
+                     integrate across it; split the log there or raise --max-gap",
+                    a.input.display(),
+                    s.time_s,
+                    a.max_gap
+                );
+            }
             if dt > GAP_FACTOR * shortest_dt {
-                if !(dt <= a.max_gap) {
-                    anyhow::bail!(
-                        "{}: {dt} s gap before t = {} s is longer than --max-gap {} s: the chains cannot \
-                         integrate across it; split the log there or raise --max-gap",
-                        a.input.display(),
-                        s.time_s,
-                        a.max_gap
-                    );
-                }
                 if gaps.count == 0 {
                     eprintln!(
                         "warning: {}: {dt:.6} s gap before t = {} s ({}x the sample interval); integrating across it",

@@ -94,6 +94,11 @@ impl Strapdown {
     }
 
     /// Feed a rate sample (chain built with [`ImuInput::Rates`]).
+    ///
+    /// After an error from the mechanization (a state that would not be
+    /// finite) the chain keeps its last good state, but its compensator has
+    /// taken the sample, so every later sample fails too: start a new chain
+    /// from [`Strapdown::state`] to go on.
     pub fn push_rate(&mut self, sample: &RateSample) -> Result<&NavState, NavError> {
         self.check_first(sample.time_s)?;
         let Compensator::Rates(c) = &mut self.compensator else {
@@ -105,7 +110,8 @@ impl Strapdown {
         }
     }
 
-    /// Feed an increment sample (chain built with [`ImuInput::Increments`]).
+    /// Feed an increment sample (chain built with [`ImuInput::Increments`]);
+    /// errors as for [`Strapdown::push_rate`].
     pub fn push_increment(&mut self, sample: &IncrementSample) -> Result<&NavState, NavError> {
         self.check_first(sample.time_s)?;
         let Compensator::Increments(c) = &mut self.compensator else {

@@ -99,3 +99,14 @@ fn regress_geometry_findings_round_trip() {
         }
     }
 }
+
+/// Every target with findings has its replayer above: a finding kept for
+/// another target would otherwise be silently ignored.
+#[test]
+fn regress_every_finding_is_replayed() {
+    const REPLAYED: [&str; 2] = ["mcap_replay", "geometry_file"];
+    for dir in std::fs::read_dir(repo("fuzz/regressions")).unwrap() {
+        let name = dir.unwrap().file_name().into_string().unwrap();
+        assert!(REPLAYED.contains(&name.as_str()), "fuzz/regressions/{name}: add its replayer to this file");
+    }
+}

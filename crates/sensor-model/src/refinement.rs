@@ -15,8 +15,8 @@
 //! Two motions of the whole array are not observable this way and are
 //! removed from the result: a common translation (absorbed by `w_O`), and,
 //! when the kinematics themselves come from the accelerometers, a common
-//! scale of all positions about the origin (it trades against the scale of
-//! ω² and ε); the nominal geometry keeps both.
+//! scale of all positions about their centroid (it trades against the scale
+//! of ω² and ε); the nominal geometry keeps both.
 
 use crate::error::SensorError;
 use crate::geometry::ArrayGeometry;
