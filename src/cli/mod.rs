@@ -37,7 +37,7 @@ enum Command {
     Replay(replay::Args),
     /// Topics, schemas, counts, rates, time span and geometry of an MCAP file.
     Info(info::Args),
-    /// Calibrate an IMU array's accelerometers (and gyro biases) from the static poses in a log.
+    /// Calibrate an IMU array from a log: accelerometers and gyro biases from its static poses, element positions and the accelerometer delay from its fast rotations.
     Calibrate(calibrate::Args),
 }
 
