@@ -112,6 +112,8 @@ fn main() -> Result<()> {
     cal.triads[3].accel_bias_mps2 = [0.12, -0.05, 0.02];
     cal.triads[3].accel_correction[0] = [1.01, 0.002, -0.001];
     cal.triads[5].gyro_bias_rad_s = Some([1e-3, 0.0, -2e-3]);
+    cal.accel_delay_s = Some(1.39e-3);
+    cal.triads[2].element_offsets_m = Some([[0.0, 2e-4, 0.0], [1e-4, -2e-4, 0.0], [6e-4, 6.5e-4, 1e-4]]);
     for (name, c) in [("identity", Calibration::identity(8)), ("fitted", cal)] {
         let tmp = out.join(format!("{name}.tmp.toml"));
         save_calibration(&tmp, &c, Some("make_seeds"))?;
