@@ -199,6 +199,7 @@ fn dynamic_refinement(a: &Args, geometry: &GeometryFile, cal: &mut Calibration) 
         let (positions, delay, used) = solver_pass(a, geometry, &refined, cal)?;
         let Some(est) = delay.estimate() else {
             println!("  dynamic refinement: not done ({} samples in the rate bands)", delay.len());
+            cal.accel_delay_s = None;
             return Ok(());
         };
         let median_rel = |d: f64| {
