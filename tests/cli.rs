@@ -2,23 +2,9 @@
 
 mod common;
 
+use abins_angular_rate::error_model::PAPER_TABLE1;
 use common::{abins, scratch, stderr, stdout};
 use std::path::Path;
-
-/// The paper's Table 1 (ρ = 0.1 m), as published (SPEC §4).
-#[allow(clippy::approx_constant)] // 3.14 deg/s is the paper's number, not π
-const PAPER_TABLE1: [(f64, f64); 10] = [
-    (0.0001, 3.14),
-    (0.00025, 4.96),
-    (0.0005, 7.02),
-    (0.001, 9.93),
-    (0.0025, 15.70),
-    (0.005, 22.20),
-    (0.01, 31.39),
-    (0.025, 49.64),
-    (0.05, 70.21),
-    (0.1, 99.29),
-];
 
 #[test]
 fn val_bounds_reproduces_the_papers_table_1_within_0_1_percent() {

@@ -3,15 +3,14 @@
 //! installation budget of eq. 10, as text, CSV, or PNG figures like the
 //! paper's Figs. 3–5.
 
-use abins_angular_rate::error_model::{min_min_rate, min_rate_curve, optimal_allowed_error, required_accuracy};
+use abins_angular_rate::error_model::{
+    PAPER_TABLE1, min_min_rate, min_rate_curve, optimal_allowed_error, required_accuracy,
+};
 use abins_report::{Chart, Mark, Series};
 use abins_sensor_model::InstallationEnvelope;
 use anyhow::{Context, bail};
 use std::io::Write;
 use std::path::PathBuf;
-
-/// The accelerometer error bounds of the paper's Table 1, m/s².
-const TABLE1_DELTAS_MPS2: [f64; 10] = [0.0001, 0.00025, 0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1];
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -121,7 +120,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if !(a.rho > 0.0 && a.rho.is_finite()) {
         bail!("--rho must be a positive distance in metres, got {}", a.rho);
     }
-    let deltas: Vec<f64> = if a.delta_a.is_empty() { TABLE1_DELTAS_MPS2.to_vec() } else { a.delta_a.clone() };
+    let deltas: Vec<f64> =
+        if a.delta_a.is_empty() { PAPER_TABLE1.iter().map(|r| r.0).collect() } else { a.delta_a.clone() };
     if let Some(d) = deltas.iter().find(|d| !(**d > 0.0 && d.is_finite())) {
         bail!("--delta-a values must be positive (m/s²), got {d}");
     }

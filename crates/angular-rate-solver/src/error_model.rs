@@ -101,6 +101,24 @@ pub struct Table1Row {
     pub omega_min_min_rad_s: f64,
 }
 
+/// The paper's Table 1 as published (SPEC §4, ρ = 0.1 m): `Δ_A^max` in
+/// m/s² and `ω_min,min` in deg/s, rounded as printed. The first column is
+/// what `abins bounds` tabulates by default; the second is the independent
+/// reference the tests check [`table1`] against.
+#[allow(clippy::approx_constant)] // 3.14 deg/s is the paper's number, not π
+pub const PAPER_TABLE1: [(f64, f64); 10] = [
+    (0.0001, 3.14),
+    (0.00025, 4.96),
+    (0.0005, 7.02),
+    (0.001, 9.93),
+    (0.0025, 15.70),
+    (0.005, 22.20),
+    (0.01, 31.39),
+    (0.025, 49.64),
+    (0.05, 70.21),
+    (0.1, 99.29),
+];
+
 /// The paper's Table 1: `ω_min,min` (eq. 6) for each `Δ_A^max` at radius
 /// `rho_m` (the paper uses ρ = 0.1 m).
 pub fn table1(rho_m: f64, deltas_m_s2: &[f64]) -> Result<Vec<Table1Row>, SolverError> {

@@ -64,21 +64,8 @@ fn val_bounded_error_six_radial() {
 }
 
 #[test]
-// 3.14 °/s is the paper's table entry, not π.
-#[allow(clippy::approx_constant)]
 fn val_table1_reproduced() {
-    let table = [
-        (0.0001, 3.14),
-        (0.00025, 4.96),
-        (0.0005, 7.02),
-        (0.001, 9.93),
-        (0.0025, 15.70),
-        (0.005, 22.20),
-        (0.01, 31.39),
-        (0.025, 49.64),
-        (0.05, 70.21),
-        (0.1, 99.29),
-    ];
+    let table = PAPER_TABLE1;
     let deltas: Vec<f64> = table.iter().map(|r| r.0).collect();
     let rows = table1(0.1, &deltas).unwrap();
     for (row, &(d, deg)) in rows.iter().zip(&table) {
