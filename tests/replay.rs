@@ -161,15 +161,22 @@ fn regress_backwards_time_and_wrong_length_name_topic_and_message() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A 300-sample log at 1 kHz with `gap_ns` missing before sample `first_late`.
+fn write_gap_log(path: &Path, first_late: usize, gap_ns: i64) {
+    write_array_log(path, 300, |k, t, _| {
+        if k >= first_late {
+            *t += gap_ns;
+        }
+    });
+}
+
+const DAY_NS: i64 = 86_400_000_000_000;
+
 #[test]
 fn regress_gaps_are_counted_and_warned() {
     let dir = scratch("gaps");
     let log = dir.join("gap.mcap");
-    write_array_log(&log, 300, |k, t, _| {
-        if k >= 150 {
-            *t += 500_000_000; // 0.5 s missing after sample 149
-        }
-    });
+    write_gap_log(&log, 150, 500_000_000); // 0.5 s missing after sample 149
     let report = dir.join("report");
     let o = abins(&["replay", s(&log), "--quiet", "--lat", "10", "--lon", "20", "--report", s(&report)]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -300,11 +307,7 @@ fn regress_saturated_accelerometers_are_counted_as_degraded() {
 fn regress_a_huge_gap_is_refused_by_name() {
     let dir = scratch("hugegap");
     let log = dir.join("gap.mcap");
-    write_array_log(&log, 300, |k, t, _| {
-        if k >= 150 {
-            *t += 86_400_000_000_000; // one day missing after sample 149
-        }
-    });
+    write_gap_log(&log, 150, DAY_NS); // one day missing after sample 149
     let report = dir.join("report");
     let o = abins(&["replay", s(&log), "--quiet", "--lat", "10", "--lon", "20", "--report", s(&report)]);
     assert!(!o.status.success());
@@ -313,21 +316,13 @@ fn regress_a_huge_gap_is_refused_by_name() {
     assert!(!report.join("summary.json").exists());
     // The same between the first two samples (where no sample interval is
     // known yet), and a --max-gap that is not a duration.
-    write_array_log(&log, 300, |k, t, _| {
-        if k >= 1 {
-            *t += 86_400_000_000_000;
-        }
-    });
+    write_gap_log(&log, 1, DAY_NS);
     let o = abins(&["replay", s(&log), "--quiet", "--lat", "10", "--lon", "20"]);
     assert!(!o.status.success() && stderr(&o).contains("--max-gap"), "{}", stderr(&o));
     let o = abins(&["replay", s(&log), "--quiet", "--max-gap", "NaN", "--lat", "10", "--lon", "20"]);
     assert!(!o.status.success() && stderr(&o).contains("--max-gap must be"), "{}", stderr(&o));
     // A 2 s gap with --max-gap 10 is integrated across, counted, and finite.
-    write_array_log(&log, 300, |k, t, _| {
-        if k >= 150 {
-            *t += 2_000_000_000;
-        }
-    });
+    write_gap_log(&log, 150, 2_000_000_000);
     let o =
         abins(&["replay", s(&log), "--quiet", "--max-gap", "10", "--lat", "10", "--lon", "20", "--report", s(&report)]);
     assert!(o.status.success(), "{}", stderr(&o));

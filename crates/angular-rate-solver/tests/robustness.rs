@@ -65,7 +65,6 @@ fn regress_absurd_readings_and_time_steps_never_give_non_finite_rates() {
     for (name, mut solver) in solvers() {
         let g = geometry_of(name);
         let w = Vector3::new(3.0, -2.0, 5.0);
-        let mut cases = 0;
         for scale in [1.0, 1e6, 1e8, -1e8, 1e30, f64::MAX] {
             for dt in [1e-3, 1e-300, 1e-9, 1e7, 1e300] {
                 // Re-seat on a sane sample, then the absurd one.
@@ -73,15 +72,23 @@ fn regress_absurd_readings_and_time_steps_never_give_non_finite_rates() {
                 let r: Vec<f64> = noisy(&g, w, 1e-3, &mut rng).iter().map(|x| x * scale).collect();
                 match solver.step(&r, dt) {
                     Ok(s) => assert!(finite(&s), "{name}, scale {scale:e}, dt {dt:e}: {s:?}"),
-                    Err(e) => assert!(!e.to_string().is_empty()),
+                    // Refused by the input checks (× f64::MAX overflows to
+                    // infinity), not failing somewhere inside.
+                    Err(e) => assert!(
+                        matches!(
+                            e,
+                            SolverError::ReadingOutOfRange { .. }
+                                | SolverError::TimeStepOutOfRange { .. }
+                                | SolverError::NonFiniteReading { .. }
+                        ),
+                        "{name}, scale {scale:e}, dt {dt:e}: {e}"
+                    ),
                 }
                 // And the solver recovers on the next sane sample.
                 let s = solver.step(&noisy(&g, w, 1e-3, &mut rng), 1e-3).unwrap();
                 assert!(finite(&s), "{name} after scale {scale:e}, dt {dt:e}: {s:?}");
-                cases += 1;
             }
         }
-        assert_eq!(cases, 30);
     }
 }
 

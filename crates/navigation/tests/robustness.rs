@@ -3,7 +3,7 @@
 //! or infinite state returned as if it were a navigation solution.
 
 use abins_attitude::{RateAlgorithm, RateSample};
-use abins_navigation::{EarthModel, ImuInput, NavState, Strapdown};
+use abins_navigation::{EarthModel, ImuInput, NavError, NavState, Strapdown};
 use nalgebra::{UnitQuaternion, Vector3};
 
 fn start() -> NavState {
@@ -28,7 +28,6 @@ fn finite(s: &NavState) -> bool {
 #[test]
 fn regress_gaps_and_absurd_inputs_give_an_error_or_a_finite_state() {
     let earths = [EarthModel::Wgs84 { gravity: Default::default() }, EarthModel::FlatLocal { gravity_mps2: 9.81 }];
-    let mut cases = 0;
     for earth in earths {
         for algorithm in [RateAlgorithm::Linear, RateAlgorithm::Quadratic] {
             for gap_s in [1.0, 3600.0, 1e6, 1e12, 1e300] {
@@ -52,7 +51,11 @@ fn regress_gaps_and_absurd_inputs_give_an_error_or_a_finite_state() {
                             w.as_slice(),
                             f.as_slice()
                         ),
-                        Err(e) => assert!(!e.to_string().is_empty()),
+                        // Refused as a non-finite or out-of-range state.
+                        Err(e) => assert!(
+                            matches!(e, NavError::NonFinite { .. } | NavError::Latitude { .. }),
+                            "gap {gap_s} s: {e}"
+                        ),
                     }
                     // Whatever happened, the state the chain holds is finite.
                     assert!(
@@ -62,10 +65,8 @@ fn regress_gaps_and_absurd_inputs_give_an_error_or_a_finite_state() {
                         f.as_slice(),
                         ins.state()
                     );
-                    cases += 1;
                 }
             }
         }
     }
-    assert_eq!(cases, 80);
 }
