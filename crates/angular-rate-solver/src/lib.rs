@@ -13,6 +13,7 @@ pub mod delay;
 pub mod error_model;
 pub mod least_squares;
 pub mod recursive;
+pub mod smoother;
 
 mod common;
 pub use common::{DT_RANGE_S, MAX_READING_MPS2};
@@ -21,6 +22,7 @@ mod spd;
 pub use closed_form::{ClosedFormSixRadial, ClosedFormSixRadialBuilder};
 pub use least_squares::{LeastSquares, LeastSquaresBuilder};
 pub use recursive::{Recursive, RecursiveBuilder};
+pub use smoother::FixedLagSmoother;
 
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};

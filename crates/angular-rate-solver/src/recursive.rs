@@ -40,8 +40,8 @@ use crate::{Quality, QualityFlags, RateSolution, RateSolver, SolverError};
 use abins_sensor_model::ArrayGeometry;
 use nalgebra::{ArrayStorage, Matrix6x3, SMatrix, SVector, Vector3};
 
-type Vector9 = SVector<f64, 9>;
-type Matrix9 = SMatrix<f64, 9, 9>;
+pub(crate) type Vector9 = SVector<f64, 9>;
+pub(crate) type Matrix9 = SMatrix<f64, 9, 9>;
 type Vector12 = SVector<f64, 12>;
 type Matrix12 = SMatrix<f64, 12, 12>;
 
@@ -369,21 +369,64 @@ impl Recursive {
     }
 }
 
-impl RateSolver for Recursive {
-    fn reading_count(&self) -> usize {
-        self.zcols.len()
+/// One filter step as the smoother needs it: the prediction the update
+/// started from and the updated state, each with its covariance.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct FilterStep {
+    /// Time step of the prediction into this sample, s.
+    pub dt_s: f64,
+    /// The filter (re)started at this sample: there is no prediction from
+    /// the previous one (`x_pred` is the initial state).
+    pub started: bool,
+    /// Predicted state and its covariance and information matrix.
+    pub x_pred: Vector9,
+    pub p_pred: Matrix9,
+    pub lambda_pred: Matrix9,
+    /// Updated state and covariance.
+    pub x: Vector9,
+    pub p: Matrix9,
+    /// No prior has fixed the sign of ω.
+    pub sign_ambiguous: bool,
+}
+
+impl FilterStep {
+    /// The solution of a state `(ω, ε, w_O)` with covariance `p`.
+    pub(crate) fn solution_of(x: &Vector9, p: &Matrix9, sign_ambiguous: bool) -> RateSolution {
+        let omega = Vector3::new(x[0], x[1], x[2]);
+        let omega_cov = p.fixed_view::<3, 3>(0, 0).into_owned();
+        RateSolution {
+            f_o_b: Vector3::new(x[6], x[7], x[8]),
+            omega_ib_b: omega,
+            epsilon_b: Some(Vector3::new(x[3], x[4], x[5])),
+            quality: Quality {
+                omega_cov,
+                flags: QualityFlags {
+                    negative_square_clamped: false,
+                    sign_ambiguous,
+                    below_effective_use: omega_cov.trace() > 0.25 * omega.norm_squared(),
+                },
+            },
+        }
     }
 
-    fn step(&mut self, readings: &[f64], dt_s: f64) -> Result<RateSolution, SolverError> {
+    /// The filtered solution of this step.
+    pub(crate) fn solution(&self) -> RateSolution {
+        Self::solution_of(&self.x, &self.p, self.sign_ambiguous)
+    }
+}
+
+impl Recursive {
+    /// [`RateSolver::step`], returning the prediction and update.
+    pub(crate) fn step_recorded(&mut self, readings: &[f64], dt_s: f64) -> Result<FilterStep, SolverError> {
         check_sample(readings, self.zcols.len(), dt_s)?;
-        let (x_pred, p_pred, iters) = match self.state {
+        let (x_pred, p_pred, iters, started) = match self.state {
             Some((mut x, mut p)) => {
                 self.predict(&mut x, &mut p, dt_s);
-                (x, p, self.iterations)
+                (x, p, self.iterations, false)
             }
             None => {
                 let (x, p) = self.initialise(readings, dt_s)?;
-                (x, p, self.iterations.max(FIRST_ITERATIONS))
+                (x, p, self.iterations.max(FIRST_ITERATIONS), true)
             }
         };
         let lp = spd::cholesky(&p_pred.data.0).ok_or(SolverError::Singular { what: "predicted covariance" })?;
@@ -408,23 +451,17 @@ impl RateSolver for Recursive {
         let p = 0.5 * (p + p.transpose());
         self.state = Some((xj, p));
         self.prior = None;
+        Ok(FilterStep { dt_s, started, x_pred, p_pred, lambda_pred, x: xj, p, sign_ambiguous: !self.anchored })
+    }
+}
 
-        let omega = Vector3::new(xj[0], xj[1], xj[2]);
-        let omega_cov = p.fixed_view::<3, 3>(0, 0).into_owned();
-        let norm2 = omega.norm_squared();
-        Ok(RateSolution {
-            f_o_b: Vector3::new(xj[6], xj[7], xj[8]),
-            omega_ib_b: omega,
-            epsilon_b: Some(Vector3::new(xj[3], xj[4], xj[5])),
-            quality: Quality {
-                omega_cov,
-                flags: QualityFlags {
-                    negative_square_clamped: false,
-                    sign_ambiguous: !self.anchored,
-                    below_effective_use: omega_cov.trace() > 0.25 * norm2,
-                },
-            },
-        })
+impl RateSolver for Recursive {
+    fn reading_count(&self) -> usize {
+        self.zcols.len()
+    }
+
+    fn step(&mut self, readings: &[f64], dt_s: f64) -> Result<RateSolution, SolverError> {
+        self.step_recorded(readings, dt_s).map(|r| r.solution())
     }
 
     fn set_rate_prior(&mut self, omega_ib_b: Vector3<f64>) {
