@@ -6,13 +6,14 @@
 //!
 //! and the error statistics of each against the other and against truth.
 
-use abins_angular_rate::{ClosedFormSixRadial, LeastSquares, RateSolution, RateSolver, Recursive};
+use abins_angular_rate::{ClosedFormSixRadial, FixedLagSmoother, LeastSquares, RateSolution, RateSolver, Recursive};
 use abins_attitude::{RateAlgorithm, RateSample};
 use abins_navigation::{EarthModel, ImuInput, NavState, StateDifference, Strapdown};
 use abins_sensor_model::ArrayGeometry;
 use anyhow::Context;
 use nalgebra::Vector3;
 use serde::Serialize;
+use std::collections::VecDeque;
 
 /// Which angular-rate solver the accelerometric chain uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
@@ -65,22 +66,53 @@ pub fn build_solver(
             Box::new(b.build().context("least-squares solver (needs 12 or more independent elements)")?)
         }
         SolverChoice::Recursive => {
-            let mut b = Recursive::builder(geometry).reading_sigma(sigma_mps2);
-            if let Some(w) = prior {
-                b = b.with_initial_rate(w);
-            }
-            if let Some(q) = tuning.angular_accel_noise {
-                b = b.angular_accel_noise(q);
-            }
-            if let Some(q) = tuning.rate_noise {
-                b = b.rate_noise(q);
-            }
-            if let Some(n) = tuning.iterations {
-                b = b.iterations(n);
-            }
-            Box::new(b.build().context("recursive solver")?)
+            Box::new(recursive_builder(geometry, sigma_mps2, prior, tuning).build().context("recursive solver")?)
         }
     })
+}
+
+fn recursive_builder(
+    geometry: &ArrayGeometry,
+    sigma_mps2: f64,
+    prior: Option<Vector3<f64>>,
+    tuning: &RecursiveTuning,
+) -> abins_angular_rate::RecursiveBuilder {
+    let mut b = Recursive::builder(geometry).reading_sigma(sigma_mps2);
+    if let Some(w) = prior {
+        b = b.with_initial_rate(w);
+    }
+    if let Some(q) = tuning.angular_accel_noise {
+        b = b.angular_accel_noise(q);
+    }
+    if let Some(q) = tuning.rate_noise {
+        b = b.rate_noise(q);
+    }
+    if let Some(n) = tuning.iterations {
+        b = b.iterations(n);
+    }
+    b
+}
+
+/// The rate stage of [`Chains`]: [`build_solver`]'s solver, or with
+/// `smooth_lag` (samples) the recursive estimator's fixed-lag smoother.
+pub fn build_rate_stage(
+    choice: SolverChoice,
+    geometry: &ArrayGeometry,
+    sigma_mps2: f64,
+    prior: Option<Vector3<f64>>,
+    tuning: &RecursiveTuning,
+    smooth_lag: Option<usize>,
+) -> anyhow::Result<RateStage> {
+    match smooth_lag {
+        None => Ok(RateStage::direct(build_solver(choice, geometry, sigma_mps2, prior, tuning)?)),
+        Some(lag) => {
+            if choice != SolverChoice::Recursive {
+                anyhow::bail!("--smooth smooths the recursive estimator: use it with --solver recursive");
+            }
+            let filter = recursive_builder(geometry, sigma_mps2, prior, tuning).build().context("recursive solver")?;
+            Ok(RateStage::Smoothed(Box::new(FixedLagSmoother::new(filter, lag).context("--smooth")?)))
+        }
+    }
 }
 
 /// Root-mean-square and maximum of a non-negative error series.
@@ -146,13 +178,63 @@ pub struct Step {
     pub gyro: Option<NavState>,
 }
 
-/// Both chains, stepped sample by sample.
+/// Where the accelerometric ω comes from.
+pub enum RateStage {
+    /// A solver, sample by sample: each solution is ready at once.
+    Direct {
+        /// The solver.
+        solver: Box<dyn RateSolver>,
+        /// The last sample's solution, until the chains take it.
+        ready: Option<RateSolution>,
+    },
+    /// The recursive estimator's fixed-lag smoother: solutions come out
+    /// `lag` to `2·lag` samples after their sample went in.
+    Smoothed(Box<FixedLagSmoother>),
+}
+
+impl RateStage {
+    /// A solver used sample by sample.
+    pub fn direct(solver: Box<dyn RateSolver>) -> Self {
+        RateStage::Direct { solver, ready: None }
+    }
+
+    fn push(&mut self, readings: &[f64], dt_s: f64) -> Result<(), abins_angular_rate::SolverError> {
+        match self {
+            RateStage::Direct { solver, ready } => {
+                *ready = Some(solver.step(readings, dt_s)?);
+                Ok(())
+            }
+            RateStage::Smoothed(s) => s.push(readings, dt_s),
+        }
+    }
+
+    fn pop(&mut self) -> Option<RateSolution> {
+        match self {
+            RateStage::Direct { ready, .. } => ready.take(),
+            RateStage::Smoothed(s) => s.pop(),
+        }
+    }
+
+    fn finish(&mut self) -> Result<(), abins_angular_rate::SolverError> {
+        match self {
+            RateStage::Direct { .. } => Ok(()),
+            RateStage::Smoothed(s) => s.finish(),
+        }
+    }
+}
+
+/// Both chains on one stream of samples. [`Chains::push`] gives the rate
+/// stage a sample; [`Chains::advance`] then runs both strapdowns over the
+/// oldest sample whose solution is ready (at once for a solver, later for
+/// the smoother), so samples come out in input order.
 pub struct Chains {
-    solver: Box<dyn RateSolver>,
+    rate: RateStage,
     accel_ins: Strapdown,
     gyro_ins: Option<Strapdown>,
     last_time_s: Option<f64>,
     nominal_dt_s: f64,
+    /// Times of the samples pushed and not yet advanced, oldest first.
+    pending_times_s: VecDeque<f64>,
     /// Accelerometer delay behind the gyros (calibration), s: ω̂ is moved
     /// onto the gyros' time base with the solver's ε̂.
     accel_delay_s: Option<f64>,
@@ -164,7 +246,7 @@ pub struct Chains {
 impl Chains {
     /// Start both chains from `initial` (at the first sample's time).
     pub fn try_new(
-        solver: Box<dyn RateSolver>,
+        rate: RateStage,
         initial: NavState,
         earth: EarthModel,
         rate_algorithm: RateAlgorithm,
@@ -174,7 +256,16 @@ impl Chains {
         let input = ImuInput::Rates(rate_algorithm);
         let accel_ins = Strapdown::try_new(initial, earth, input)?;
         let gyro_ins = if with_gyro { Some(Strapdown::try_new(initial, earth, input)?) } else { None };
-        Ok(Chains { solver, accel_ins, gyro_ins, last_time_s: None, nominal_dt_s, accel_delay_s: None, last: None })
+        Ok(Chains {
+            rate,
+            accel_ins,
+            gyro_ins,
+            last_time_s: None,
+            nominal_dt_s,
+            pending_times_s: VecDeque::new(),
+            accel_delay_s: None,
+            last: None,
+        })
     }
 
     /// Align the accelerometric rate for an accelerometer delay of `delay_s`
@@ -185,15 +276,31 @@ impl Chains {
         self
     }
 
-    /// One array sample: `readings` in geometry order (m/s²), optional gyro rates (rad/s, array axes).
-    pub fn step(&mut self, time_s: f64, readings: &[f64], gyro_b: Option<Vector3<f64>>) -> anyhow::Result<&Step> {
+    /// One array sample into the rate stage: `readings` in geometry order
+    /// (m/s²).
+    pub fn push(&mut self, time_s: f64, readings: &[f64]) -> anyhow::Result<()> {
         let dt = self.last_time_s.map_or(self.nominal_dt_s, |t| time_s - t);
-        let mut solution =
-            self.solver.step(readings, dt).with_context(|| format!("angular-rate solver at t = {time_s} s"))?;
+        self.rate.push(readings, dt).with_context(|| format!("angular-rate solver at t = {time_s} s"))?;
+        self.last_time_s = Some(time_s);
+        self.pending_times_s.push_back(time_s);
+        Ok(())
+    }
+
+    /// End of the data: the smoother releases what it holds.
+    pub fn finish(&mut self) -> anyhow::Result<()> {
+        self.rate.finish().context("smoothing the last samples")
+    }
+
+    /// Both strapdowns over the oldest pushed sample, if its solution is
+    /// ready; `gyro_b` is that sample's gyro rate (rad/s, array axes).
+    pub fn advance(&mut self, gyro_b: Option<Vector3<f64>>) -> anyhow::Result<Option<&Step>> {
+        let Some(mut solution) = self.rate.pop() else {
+            return Ok(None);
+        };
+        let time_s = self.pending_times_s.pop_front().context("the rate stage returned more solutions than samples")?;
         if let (Some(d), Some(eps)) = (self.accel_delay_s, solution.epsilon_b) {
             solution.omega_ib_b = abins_angular_rate::delay::align_rate(&solution.omega_ib_b, &eps, d);
         }
-        self.last_time_s = Some(time_s);
         let accel = *self
             .accel_ins
             .push_rate(&RateSample { time_s, omega_ib_b: solution.omega_ib_b, f_b: solution.f_o_b })
@@ -205,7 +312,7 @@ impl Chains {
             ),
             _ => None,
         };
-        Ok(self.last.insert(Step { solution, accel, gyro }))
+        Ok(Some(self.last.insert(Step { solution, accel, gyro })))
     }
 }
 

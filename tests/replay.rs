@@ -248,10 +248,12 @@ fn regress_rest_is_reported_as_below_effective_use() {
 
 /// Every number in a summary is finite. serde writes NaN and infinity as
 /// `null`, so `null` fails too, except under the keys that are options by
-/// design (no truth in the log, no gap, no delay, an empty band).
+/// design (no truth in the log, no gap, no delay, no smoothing, an empty
+/// band).
 fn assert_all_finite(v: &serde_json::Value, at: &str) {
-    const OPTIONAL: [&str; 9] = [
+    const OPTIONAL: [&str; 10] = [
         "first_at_s",
+        "smoother_lag_samples",
         "truth",
         "accel_vs_truth",
         "gyro_vs_truth",
@@ -329,5 +331,44 @@ fn regress_a_huge_gap_is_refused_by_name() {
     let summary = summary(&report);
     assert_eq!(summary["gaps"]["count"].as_u64(), Some(1), "{summary}");
     assert_all_finite(&summary, "summary");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `--smooth` on a noisy tumble: every sample comes out, at its own time and
+/// in order; the rate error against the analytic truth is smaller than the
+/// filter's; and it is refused, by name, with a solver it cannot smooth.
+#[test]
+fn val_smoothing_uses_later_samples_and_keeps_every_sample() {
+    let dir = scratch("smooth");
+    let errors = dir.join("errors.toml");
+    std::fs::write(&errors, "noise_density_mps2_per_sqrt_hz = 2e-3\n").unwrap();
+    let log = dir.join("log.mcap");
+    simulate(&dir, TUMBLE, "mimu4444.toml", "200", &["--errors", s(&errors)], &log);
+    let run = |name: &str, extra: &[&str]| {
+        let report = dir.join(name);
+        let mut args =
+            vec!["replay", s(&log), "--solver", "recursive", "--sigma", "0.03", "--quiet", "--report", s(&report)];
+        args.extend_from_slice(extra);
+        let o = abins(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let rows = csv_columns(&report.join("timeseries.csv"), &["time"]);
+        (summary(&report), rows.into_iter().map(|r| r[0]).collect::<Vec<f64>>())
+    };
+    let (filtered, t_filtered) = run("filtered", &[]);
+    let (smoothed, t_smoothed) = run("smoothed", &["--smooth"]);
+    let (_, t_lag1) = run("lag1", &["--smooth", "1"]);
+    assert_eq!(smoothed["smoother_lag_samples"].as_u64(), Some(32));
+    assert_eq!(filtered["smoother_lag_samples"], serde_json::Value::Null);
+    assert_eq!(smoothed["samples_read"], filtered["samples_read"]);
+    assert_eq!(t_smoothed.len(), 2001);
+    assert_eq!(t_smoothed, t_filtered);
+    assert_eq!(t_lag1, t_filtered);
+    let rms = |s: &serde_json::Value| s["comparison"]["accel_vs_truth"]["rate_dps"]["rmse"].as_f64().unwrap();
+    let (rs, rf) = (rms(&smoothed), rms(&filtered));
+    assert!(rs < 0.9 * rf, "smoothed rate error {rs} deg/s, filtered {rf} deg/s");
+
+    let o = abins(&["replay", s(&log), "--solver", "lsq", "--smooth", "--quiet"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--smooth") && stderr(&o).contains("--solver recursive"), "{}", stderr(&o));
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -109,6 +109,7 @@ fn accelerometric(out_dir: &Path) -> anyhow::Result<()> {
             report: Some(out_dir.join(format!("report_{grade}"))),
             calibration: None,
             max_gap: 60.0,
+            smooth: None,
             quiet: true,
         };
         let summary = replay::replay(&args)?;

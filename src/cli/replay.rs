@@ -5,7 +5,7 @@
 use super::init::InitArgs;
 use super::simulate::SCENARIO_METADATA;
 use super::strapdown::{EarthArgs, RateArg};
-use crate::pipeline::{ChainErrors, Chains, SolverChoice, build_solver};
+use crate::pipeline::{ChainErrors, Chains, SolverChoice, Step, build_rate_stage};
 use crate::report::{Comparison, ReportWriter, Row};
 use abins_navigation::NavState;
 use abins_replay::ros2::{Header, NavSatFix, QuaternionStamped, TwistStamped, Vector3Stamped};
@@ -17,6 +17,7 @@ use abins_trajectory::Trajectory;
 use anyhow::{Context, bail};
 use nalgebra::Vector3;
 use serde::Serialize;
+use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, clap::Args)]
@@ -58,6 +59,11 @@ pub struct Args {
     /// error (a log with an hour-long hole is two recordings: split it).
     #[arg(long, value_name = "SECONDS", default_value_t = 60.0)]
     pub max_gap: f64,
+    /// Smooth the recursive estimator over this many later samples (fixed-lag
+    /// RTS; `--smooth` alone: 32). For replay, where the whole log is there:
+    /// each ω also uses the samples after it. Needs `--solver recursive`.
+    #[arg(long, value_name = "SAMPLES", num_args = 0..=1, default_missing_value = "32")]
+    pub smooth: Option<usize>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -71,6 +77,8 @@ pub struct Summary {
     /// Accelerometer delay behind the gyros applied to the accelerometric
     /// rate (from the calibration file), s.
     accel_delay_s: Option<f64>,
+    /// Lag of the fixed-lag smoother (`--smooth`), samples; absent: filter only.
+    smoother_lag_samples: Option<usize>,
     elements: usize,
     samples_read: u64,
     samples_used: u64,
@@ -147,6 +155,7 @@ pub struct Gaps {
 }
 
 /// One array sample from either input format.
+#[derive(Default)]
 struct Sample {
     time_s: f64,
     readings: Vec<f64>,
@@ -169,8 +178,7 @@ enum Input {
 
 impl Input {
     fn next(&mut self) -> anyhow::Result<Option<Sample>> {
-        let mut s =
-            Sample { time_s: 0.0, readings: Vec::new(), gyro_b: None, gyro_saturated: false, accel_saturated: false };
+        let mut s = Sample::default();
         Ok(self.next_into(&mut s, &mut None)?.then_some(s))
     }
 
@@ -344,14 +352,14 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         Some(c) => c.calibration.refined_geometry(geometry.geometry())?,
         None => geometry.geometry().clone(),
     };
-    let solver = build_solver(solver_choice, &solver_geometry, a.sigma, prior, &a.tuning)?;
+    let rate_stage = build_rate_stage(solver_choice, &solver_geometry, a.sigma, prior, &a.tuning, a.smooth)?;
     // The calibration's accelerometer delay, applied where the solver gives ε.
     let accel_delay_s = calibration
         .as_ref()
         .and_then(|c| c.calibration.accel_delay_s)
         .filter(|_| solver_choice != SolverChoice::ClosedForm);
     let mut chains = Chains::try_new(
-        solver,
+        rate_stage,
         init,
         a.earth.earth_model(),
         a.rate_algorithm.algorithm(),
@@ -388,42 +396,10 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
     let mut shortest_dt = f64::INFINITY;
     let first_time_s = first.time_s;
     let mut last_time_s = first.time_s;
-    let mut s = first;
-    let mut reader_buf = None;
-    loop {
-        if samples_read > 0 {
-            let dt = s.time_s - last_time_s;
-            shortest_dt = shortest_dt.min(dt);
-            if dt > a.max_gap {
-                bail!(
-                    "{}: {dt} s gap before t = {} s is longer than --max-gap {} s: the chains cannot \
-                     integrate across it; split the log there or raise --max-gap",
-                    a.input.display(),
-                    s.time_s,
-                    a.max_gap
-                );
-            }
-            if dt > GAP_FACTOR * shortest_dt {
-                if gaps.count == 0 {
-                    eprintln!(
-                        "warning: {}: {dt:.6} s gap before t = {} s ({}x the sample interval); integrating across it",
-                        a.input.display(),
-                        s.time_s,
-                        (dt / shortest_dt).round()
-                    );
-                    gaps.first_at_s = Some(last_time_s);
-                }
-                gaps.count += 1;
-                gaps.longest_s = gaps.longest_s.max(dt);
-            }
-        }
-        samples_read += 1;
-        if samples_read > 1 {
-            correct(&mut s)?;
-        }
-        let step = chains.step(s.time_s, &s.readings, s.gyro_b)?;
+    // Everything done with a sample once its solution is out of the rate
+    // stage (at once for a solver, `--smooth` samples later for the smoother).
+    let mut consume = |s: &Sample, step: &Step| -> anyhow::Result<()> {
         let t = s.time_s;
-        last_time_s = t;
         let w = step.solution.omega_ib_b;
         let flags = step.solution.quality.flags;
         degraded.accel_saturated += u64::from(s.accel_saturated);
@@ -473,12 +449,61 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
                 truth: truth_nav,
             })?;
         }
+        Ok(())
+    };
+    // Samples pushed into the chains and not yet consumed, and consumed ones
+    // whose buffers the reader reuses.
+    let mut pending: VecDeque<Sample> = VecDeque::new();
+    let mut spare: Vec<Sample> = Vec::new();
+    let mut s = first;
+    let mut reader_buf = None;
+    loop {
+        if samples_read > 0 {
+            let dt = s.time_s - last_time_s;
+            shortest_dt = shortest_dt.min(dt);
+            if dt > a.max_gap {
+                bail!(
+                    "{}: {dt} s gap before t = {} s is longer than --max-gap {} s: the chains cannot \
+                     integrate across it; split the log there or raise --max-gap",
+                    a.input.display(),
+                    s.time_s,
+                    a.max_gap
+                );
+            }
+            if dt > GAP_FACTOR * shortest_dt {
+                if gaps.count == 0 {
+                    eprintln!(
+                        "warning: {}: {dt:.6} s gap before t = {} s ({}x the sample interval); integrating across it",
+                        a.input.display(),
+                        s.time_s,
+                        (dt / shortest_dt).round()
+                    );
+                    gaps.first_at_s = Some(last_time_s);
+                }
+                gaps.count += 1;
+                gaps.longest_s = gaps.longest_s.max(dt);
+            }
+        }
+        samples_read += 1;
+        if samples_read > 1 {
+            correct(&mut s)?;
+        }
+        chains.push(s.time_s, &s.readings)?;
+        last_time_s = s.time_s;
+        pending.push_back(s);
+        consume_ready(&mut chains, &mut pending, &mut spare, &mut consume)?;
         if samples_read % PROGRESS_EVERY == 0 {
             progress.set_position(samples_read);
         }
+        s = spare.pop().unwrap_or_default();
         if !input.next_into(&mut s, &mut reader_buf)? {
             break;
         }
+    }
+    chains.finish()?;
+    consume_ready(&mut chains, &mut pending, &mut spare, &mut consume)?;
+    if !pending.is_empty() {
+        bail!("{} samples were never solved (internal error)", pending.len());
     }
     progress.set_position(samples_read);
     progress.finish_and_clear();
@@ -487,6 +512,7 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         input: a.input.clone(),
         solver: solver_choice,
         accel_delay_s,
+        smoother_lag_samples: a.smooth,
         elements: geometry.geometry().len(),
         samples_read,
         samples_used: samples_read,
@@ -511,6 +537,26 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         r.finish(&summary)?;
     }
     Ok(summary)
+}
+
+/// Consume, in order, every pending sample whose solution is ready.
+fn consume_ready(
+    chains: &mut Chains,
+    pending: &mut VecDeque<Sample>,
+    spare: &mut Vec<Sample>,
+    consume: &mut impl FnMut(&Sample, &Step) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    while let Some(gyro_b) = pending.front().map(|s| s.gyro_b) {
+        let Some(step) = chains.advance(gyro_b)? else {
+            break;
+        };
+        let Some(done) = pending.pop_front() else {
+            break;
+        };
+        consume(&done, step)?;
+        spare.push(done);
+    }
+    Ok(())
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
