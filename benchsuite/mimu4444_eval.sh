@@ -10,6 +10,8 @@
 # gyro-saturated samples left out. Calibrations: none; static only
 # (`exp1_static`: biases, scale, non-orthogonality, gyro biases); static plus
 # the accelerometer delay behind the gyros from the dynamic part (`exp1`).
+# The solver "recursive+smooth" is the recursive estimator with `--smooth`
+# (fixed-lag RTS over the 32 later samples, 0.5 s).
 #
 #   bash benchsuite/mimu4444_eval.sh
 set -euo pipefail
@@ -32,11 +34,12 @@ done
 printf '| calibrated on | evaluated on | solver | band deg/s | samples | median | p90 | median sqrt(CRB) |\n|---|---|---|---|---|---|---|---|\n'
 for cal in none exp1_static exp2_static exp1 exp2; do
   for e in exp1 exp2; do
-    for solver in lsq recursive; do
-      args=(replay "$data/$e.mcap" --solver "$solver" --sigma "$sigma" --quiet --earth flat --lat 59.35 --lon 18.07
-            --report "$out/report_${cal}_${e}_${solver}")
+    for solver in lsq recursive recursive+smooth; do
+      args=(replay "$data/$e.mcap" --solver "${solver%+smooth}" --sigma "$sigma" --quiet --earth flat --lat 59.35
+            --lon 18.07 --report "$out/report_${cal}_${e}_${solver}")
       [ "$cal" != none ] && args+=(--calibration "$out/calib_$cal.toml")
-      [ "$solver" = recursive ] && args+=("${recursive_tuning[@]}")
+      [ "$solver" != lsq ] && args+=("${recursive_tuning[@]}")
+      [ "$solver" = recursive+smooth ] && args+=(--smooth)
       "$abins" "${args[@]}" > /dev/null 2>> "$out/replay.log"
       python3 - "$out/report_${cal}_${e}_${solver}/summary.json" "$cal" "$e" "$solver" <<'PY'
 import json, sys

@@ -1,6 +1,6 @@
 //! Per-sample throughput of the solvers (report as samples/s).
 
-use abins_angular_rate::{ClosedFormSixRadial, LeastSquares, RateSolver, Recursive};
+use abins_angular_rate::{ClosedFormSixRadial, FixedLagSmoother, LeastSquares, RateSolver, Recursive};
 use abins_sensor_model::ArrayGeometry;
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use nalgebra::Vector3;
@@ -54,6 +54,32 @@ fn bench_solver<S: RateSolver + Clone>(c: &mut Criterion, name: &str, solver: S,
     group.finish();
 }
 
+/// The smoother: push every sample, pop what is released, finish.
+fn bench_smoother(c: &mut Criterion, name: &str, smoother: FixedLagSmoother, data: &[f64]) {
+    let n = smoother.reading_count();
+    let mut group = c.benchmark_group(name);
+    group.throughput(Throughput::Elements(BATCH as u64));
+    group.bench_function("batch", |b| {
+        b.iter_batched_ref(
+            || smoother.clone(),
+            |s| {
+                for a in data.chunks_exact(n) {
+                    s.push(black_box(a), DT).unwrap();
+                    while let Some(x) = s.pop() {
+                        black_box(x);
+                    }
+                }
+                s.finish().unwrap();
+                while let Some(x) = s.pop() {
+                    black_box(x);
+                }
+            },
+            BatchSize::SmallInput,
+        )
+    });
+    group.finish();
+}
+
 fn benches(c: &mut Criterion) {
     let prior = Vector3::new(30.0, 0.0, 2.6);
     let g6 = ArrayGeometry::six_radial(0.1).unwrap();
@@ -70,7 +96,8 @@ fn benches(c: &mut Criterion) {
     let lsq = LeastSquares::builder(&g24).with_initial_rate(prior).build().unwrap();
     bench_solver(c, "least_squares_24", lsq, &d24);
     let rec = Recursive::builder(&g24).with_initial_rate(prior).angular_accel_noise(3000.0).build().unwrap();
-    bench_solver(c, "recursive_24", rec, &d24);
+    bench_solver(c, "recursive_24", rec.clone(), &d24);
+    bench_smoother(c, "recursive_24_smoothed_lag32", FixedLagSmoother::new(rec, 32).unwrap(), &d24);
     let rec2 =
         Recursive::builder(&g24).with_initial_rate(prior).angular_accel_noise(3000.0).iterations(2).build().unwrap();
     bench_solver(c, "recursive_24_iter2", rec2, &d24);

@@ -416,7 +416,9 @@ impl FilterStep {
 }
 
 impl Recursive {
-    /// [`RateSolver::step`], returning the prediction and update.
+    /// [`RateSolver::step`], returning the prediction and update (inlined,
+    /// so that `step` does not copy out what it does not use).
+    #[inline(always)]
     pub(crate) fn step_recorded(&mut self, readings: &[f64], dt_s: f64) -> Result<FilterStep, SolverError> {
         check_sample(readings, self.zcols.len(), dt_s)?;
         let (x_pred, p_pred, iters, started) = match self.state {
