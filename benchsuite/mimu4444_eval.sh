@@ -7,7 +7,9 @@
 # estimator (prior = the gyros at the first sample only, never again) and
 # prints, per band of true rate, the median and 90th percentile of
 # |w_accel - w_gyro| / |w_gyro|, the sample count and the median sqrt(CRB)/|w|,
-# gyro-saturated samples left out. Calibrations: none; static only
+# gyro-saturated samples left out; and the readings' median scatter about the
+# best rigid-body field (per sample, 12-parameter fit) with sqrt(CRB)/|w| at
+# that scatter instead of the configured sigma. Calibrations: none; static only
 # (`exp1_static`: biases, scale, non-orthogonality, gyro biases); static plus
 # the accelerometer delay behind the gyros from the dynamic part (`exp1`).
 # The solver "recursive+smooth" is the recursive estimator with `--smooth`
@@ -31,7 +33,7 @@ for e in exp1 exp2; do
   "$abins" calibrate "$data/$e.mcap" --sigma "$sigma" "${recursive_tuning[@]}" -o "$out/calib_$e.toml" > "$out/calibrate_$e.txt"
   grep "delay" "$out/calibrate_$e.txt" | sed "s/^ */$e: /"
 done
-printf '| calibrated on | evaluated on | solver | band deg/s | samples | median | p90 | median sqrt(CRB) |\n|---|---|---|---|---|---|---|---|\n'
+printf '| calibrated on | evaluated on | solver | band deg/s | samples | median | p90 | median sqrt(CRB) | readings scatter m/s2 | sqrt(CRB) at that scatter |\n|---|---|---|---|---|---|---|---|---|---|\n'
 for cal in none exp1_static exp2_static exp1 exp2; do
   for e in exp1 exp2; do
     for solver in lsq recursive recursive+smooth; do
@@ -48,7 +50,9 @@ for b in s["rate_bands"]:
     pct = lambda x: "-" if x is None else f"{100 * x:.1f} %"
     lo, hi = b["band_dps"]
     print(f"| {sys.argv[2]} | {sys.argv[3]} | {sys.argv[4]} | {lo:.0f}-{hi:.0f} | {b['samples']} | "
-          f"{pct(b['median_rel_error'])} | {pct(b['p90_rel_error'])} | {pct(b['median_rel_sqrt_crb'])} |")
+          f"{pct(b['median_rel_error'])} | {pct(b['p90_rel_error'])} | {pct(b['median_rel_sqrt_crb'])} | "
+          f"{'-' if b['median_residual_sigma_mps2'] is None else format(b['median_residual_sigma_mps2'], '.3f')} | "
+          f"{pct(b['median_rel_sqrt_crb_at_residual'])} |")
 PY
     done
   done

@@ -383,6 +383,15 @@ pub struct BandSummary {
     /// `None` where the geometry does not observe (ω, ε, s), e.g. the six
     /// radial accelerometers.
     pub median_rel_sqrt_crb: Option<f64>,
+    /// Median scatter of the readings about the best rigid-body field (the
+    /// 12-parameter fit of SPEC §2, `LeastSquares::residual_scale` × σ),
+    /// m/s², over the same samples: the noise the data actually show.
+    /// `None` without redundancy (12 or fewer independent elements).
+    pub median_residual_sigma_mps2: Option<f64>,
+    /// Median of √trace(CRB_ω) / |ω_ref| with σ replaced by each sample's
+    /// scatter about the rigid-body field: what an efficient per-sample
+    /// estimator could do on these readings.
+    pub median_rel_sqrt_crb_at_residual: Option<f64>,
 }
 
 /// The CRB (a 9 × 9 inversion) is evaluated on every this-many samples of
@@ -392,9 +401,15 @@ pub const CRB_STRIDE: u64 = 8;
 /// Per-band relative rate error against a reference rate (issue: real-array evaluation).
 pub struct RateBands {
     geometry: ArrayGeometry,
+    sigma_mps2: f64,
     sigmas: Vec<f64>,
+    /// The rigid-body fit, for the readings' scatter (where the geometry has
+    /// rank 12).
+    rigid_fit: Option<LeastSquares>,
     errors: Vec<LogHistogram>,
     crbs: Vec<LogHistogram>,
+    residual_sigmas: Vec<LogHistogram>,
+    crbs_at_residual: Vec<LogHistogram>,
     /// Whether the geometry observes (ω, ε, s) at all (checked once).
     crb_regular: bool,
 }
@@ -409,15 +424,20 @@ impl RateBands {
         let crb_regular = abins_angular_rate::crb::crb_single_axis(geometry, &sigmas, &generic, &[]).is_ok();
         RateBands {
             geometry: geometry.clone(),
+            sigma_mps2,
             sigmas,
+            rigid_fit: LeastSquares::builder(geometry).reading_sigma(sigma_mps2).build().ok(),
             errors: vec![LogHistogram::new(); n],
             crbs: vec![LogHistogram::new(); n],
+            residual_sigmas: vec![LogHistogram::new(); n],
+            crbs_at_residual: vec![LogHistogram::new(); n],
             crb_regular,
         }
     }
 
-    /// Add one sample: the estimate and the reference rate, rad/s.
-    pub fn add(&mut self, estimate: &Vector3<f64>, reference: &Vector3<f64>) {
+    /// Add one sample: the estimate and the reference rate, rad/s, and the
+    /// readings the estimate came from (m/s², geometry order).
+    pub fn add(&mut self, estimate: &Vector3<f64>, reference: &Vector3<f64>, readings: &[f64]) {
         let w = reference.norm();
         let dps = w.to_degrees();
         let Some(band) = RATE_BANDS_DPS.iter().position(|(lo, hi)| dps >= *lo && dps < *hi) else {
@@ -429,7 +449,14 @@ impl RateBands {
         }
         if let Ok(crb) = abins_angular_rate::crb::crb_single_axis(&self.geometry, &self.sigmas, reference, &[]) {
             let tr = crb[(0, 0)] + crb[(1, 1)] + crb[(2, 2)];
-            self.crbs[band].add(tr.max(0.0).sqrt() / w);
+            let rel = tr.max(0.0).sqrt() / w;
+            self.crbs[band].add(rel);
+            // The CRB scales with σ: at the readings' own scatter it is
+            // `scale` times the one at the configured σ.
+            if let Some(Ok(Some(scale))) = self.rigid_fit.as_ref().map(|f| f.residual_scale(readings)) {
+                self.residual_sigmas[band].add(scale * self.sigma_mps2);
+                self.crbs_at_residual[band].add(scale * rel);
+            }
         }
     }
 
@@ -444,6 +471,8 @@ impl RateBands {
                 median_rel_error: self.errors[k].quantile(0.5),
                 p90_rel_error: self.errors[k].quantile(0.9),
                 median_rel_sqrt_crb: self.crbs[k].quantile(0.5),
+                median_residual_sigma_mps2: self.residual_sigmas[k].quantile(0.5),
+                median_rel_sqrt_crb_at_residual: self.crbs_at_residual[k].quantile(0.5),
             })
             .collect()
     }

@@ -251,7 +251,7 @@ fn regress_rest_is_reported_as_below_effective_use() {
 /// design (no truth in the log, no gap, no delay, no smoothing, an empty
 /// band).
 fn assert_all_finite(v: &serde_json::Value, at: &str) {
-    const OPTIONAL: [&str; 10] = [
+    const OPTIONAL: [&str; 12] = [
         "first_at_s",
         "smoother_lag_samples",
         "truth",
@@ -262,6 +262,8 @@ fn assert_all_finite(v: &serde_json::Value, at: &str) {
         "median_rel_error",
         "p90_rel_error",
         "median_rel_sqrt_crb",
+        "median_residual_sigma_mps2",
+        "median_rel_sqrt_crb_at_residual",
     ];
     match v {
         serde_json::Value::Null => {
@@ -366,6 +368,15 @@ fn val_smoothing_uses_later_samples_and_keeps_every_sample() {
     let rms = |s: &serde_json::Value| s["comparison"]["accel_vs_truth"]["rate_dps"]["rmse"].as_f64().unwrap();
     let (rs, rf) = (rms(&smoothed), rms(&filtered));
     assert!(rs < 0.9 * rf, "smoothed rate error {rs} deg/s, filtered {rf} deg/s");
+    // The readings' scatter about the rigid-body field is the simulated
+    // white noise, 2e-3 m/s²/√Hz at 200 Hz: per sample σ·sqrt(χ²₁₂/12),
+    // whose median is 0.972 σ (sampling error of the median ≈ 2 %).
+    let low_band = &smoothed["rate_bands"][0];
+    assert!(low_band["samples"].as_u64().unwrap() > 500, "{low_band}");
+    let scatter = low_band["median_residual_sigma_mps2"].as_f64().unwrap();
+    let sigma_true = 2e-3 * 200f64.sqrt();
+    eprintln!("median scatter {scatter:.5} m/s², 0.972 σ = {:.5} m/s²", 0.972 * sigma_true);
+    assert!((scatter / (0.972 * sigma_true) - 1.0).abs() < 0.08, "scatter {scatter} m/s², σ {sigma_true} m/s²");
 
     let o = abins(&["replay", s(&log), "--solver", "lsq", "--smooth", "--quiet"]);
     assert!(!o.status.success());

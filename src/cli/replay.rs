@@ -413,7 +413,7 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         }
         let gyro_rate = s.gyro_b.filter(|_| !s.gyro_saturated);
         if let Some(wg) = &gyro_rate {
-            bands.add(&w, wg);
+            bands.add(&w, wg, &s.readings);
         }
         if let Some(g) = &step.gyro {
             accel_vs_gyro.add(gyro_rate.map(|wg| (w - wg).norm()), &step.accel.difference(g));
@@ -572,6 +572,31 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 }
 
 /// The comparison table on standard output.
+/// The accelerometric rate against the gyros, per band of gyro rate.
+fn print_bands(bands: &[crate::pipeline::BandSummary]) {
+    let pct = |x: Option<f64>| x.map_or("-".to_owned(), |v| format!("{:.1} %", 100.0 * v));
+    println!(
+        "|w_accel - w_gyro| / |w_gyro| by band (sqrt(CRB)/|w| at the configured sigma, and at the readings' own \
+         scatter about the best rigid-body field):"
+    );
+    println!(
+        "{:>14} {:>8} {:>9} {:>9} {:>12} {:>14} {:>16}",
+        "band deg/s", "samples", "median", "p90", "sqrt(CRB)", "scatter m/s2", "sqrt(CRB) there"
+    );
+    for b in bands {
+        println!(
+            "{:>14} {:>8} {:>9} {:>9} {:>12} {:>14} {:>16}",
+            format!("{:.0}-{:.0}", b.band_dps.0, b.band_dps.1),
+            b.samples,
+            pct(b.median_rel_error),
+            pct(b.p90_rel_error),
+            pct(b.median_rel_sqrt_crb),
+            b.median_residual_sigma_mps2.map_or("-".to_owned(), |v| format!("{v:.3}")),
+            pct(b.median_rel_sqrt_crb_at_residual)
+        );
+    }
+}
+
 pub fn print_summary(s: &Summary) {
     println!(
         "{} samples from {} ({} accelerometers, solver {:?})",
@@ -591,6 +616,9 @@ pub fn print_summary(s: &Summary) {
             "{} of {} samples below the limit of effective use (SPEC §4): their rates are not resolved",
             s.degraded.below_effective_use, s.samples_read
         );
+    }
+    if let Some(bands) = &s.rate_bands {
+        print_bands(bands);
     }
     println!(
         "{:<30} {:>16} {:>16} {:>14} {:>14} {:>14}",

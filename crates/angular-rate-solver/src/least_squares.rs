@@ -121,6 +121,8 @@ impl LeastSquaresBuilder {
         let omega_floor = (cov_w.trace() / 6.0).sqrt().sqrt();
         let mut s = LeastSquares {
             p_cols,
+            h_rows: (0..n).map(|i| Vector12::from_iterator(h.row(i).iter().copied())).collect(),
+            inv_sigmas: sig.iter().map(|s| 1.0 / s).collect(),
             cov_w,
             cov_x: SMatrix::<f64, N_X, N_X>::from_fn(|r, c| cov_x[(r, c)]),
             omega_floor,
@@ -152,6 +154,9 @@ pub(crate) fn design_matrix(g: &ArrayGeometry) -> DMatrix<f64> {
 #[derive(Debug, Clone)]
 pub struct LeastSquares {
     p_cols: Vec<Vector12>,
+    /// Rows of the design matrix, for the residual.
+    h_rows: Vec<Vector12>,
+    inv_sigmas: Vec<f64>,
     cov_w: Matrix6,
     cov_x: SMatrix<f64, N_X, N_X>,
     omega_floor: f64,
@@ -221,6 +226,30 @@ impl LeastSquares {
             return Err(SolverError::ReadingCount { expected: self.p_cols.len(), got: readings.len() });
         }
         Ok(self.linear(readings))
+    }
+
+    /// How far the readings scatter about the best rigid-body field (the
+    /// 12-parameter fit of SPEC §2's linear form), relative to the
+    /// configured σ: `sqrt(χ² / (n − 12))`, `χ² = Σ ((A_i − (H x̂)_i)/σ_i)²`.
+    /// About 1 when the readings are a rigid body's specific forces plus
+    /// white noise of the configured σ (the mean of its square is exactly 1
+    /// then); `None` with exactly 12 elements (no redundancy). Whatever the
+    /// estimator, this is a property of the data: a value of k means the
+    /// readings behave as if σ were k times larger.
+    pub fn residual_scale(&self, readings: &[f64]) -> Result<Option<f64>, SolverError> {
+        let x = self.solve_linear(readings)?;
+        let dof = readings.len() - N_X;
+        if dof == 0 {
+            return Ok(None);
+        }
+        let chi2: f64 = self
+            .h_rows
+            .iter()
+            .zip(readings)
+            .zip(&self.inv_sigmas)
+            .map(|((h, a), w)| ((a - h.dot(&x)) * w).powi(2))
+            .sum();
+        Ok(Some((chi2 / dof as f64).sqrt()))
     }
 
     #[inline(always)]

@@ -48,3 +48,41 @@ fn crb_singular_at_rest_without_gyros_and_finite_with() {
     let crb = crb_triads(&pos, 0.01, &zero, &[0.001]).unwrap();
     assert!((crb[(0, 0)].sqrt() - 0.001).abs() < 1e-12);
 }
+
+/// `LeastSquares::residual_scale` measures the readings' scatter about the
+/// best rigid-body field: white noise of 3σ on exact rigid-body readings
+/// gives a mean square of 9 (χ² per degree of freedom), and moving one
+/// element's readings off the rigid-body field raises it further.
+#[test]
+fn val_residual_scale_is_the_noise_about_the_rigid_body_field() {
+    use abins_angular_rate::LeastSquares;
+    use rand::{SeedableRng, rngs::StdRng};
+    use rand_distr::{Distribution, Normal};
+    let g = triads(&box_corners(0.02, 0.02, 0.001));
+    let sigma = 0.01;
+    let lsq = LeastSquares::builder(&g).reading_sigma(sigma).build().unwrap();
+    let noise = Normal::new(0.0, 3.0 * sigma).unwrap();
+    let mut rng = StdRng::seed_from_u64(5);
+    let m = Tumble { a: 20.0, b: -15.0, c: 30.0 };
+    let n = 4000;
+    let (mut mean_sq, mut mean_sq_bent) = (0.0, 0.0);
+    for k in 0..n {
+        let x = m.truth(k as f64 * 1e-3);
+        let mut a = readings(&g, &x.f, &x.w, &x.eps);
+        for v in a.iter_mut() {
+            *v += noise.sample(&mut rng);
+        }
+        mean_sq += lsq.residual_scale(&a).unwrap().unwrap().powi(2) / n as f64;
+        a[4] += 0.2;
+        mean_sq_bent += lsq.residual_scale(&a).unwrap().unwrap().powi(2) / n as f64;
+    }
+    // χ²(12)/12 averaged over 4000 samples: standard error 0.41/√4000 × 9.
+    assert!((mean_sq - 9.0).abs() < 0.3, "mean square {mean_sq}");
+    assert!(mean_sq_bent > 20.0, "a 0.2 m/s² non-rigid reading gives {mean_sq_bent}");
+    // No redundancy with 12 elements.
+    let c = box_corners(0.02, 0.02, 0.02);
+    let g12 = triads(&[c[0], c[3], c[5], c[6]]);
+    let lsq12 = LeastSquares::builder(&g12).build().unwrap();
+    let x = m.truth(0.1);
+    assert_eq!(lsq12.residual_scale(&readings(&g12, &x.f, &x.w, &x.eps)).unwrap(), None);
+}
