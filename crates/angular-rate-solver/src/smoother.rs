@@ -83,6 +83,14 @@ impl FixedLagSmoother {
         Ok(())
     }
 
+    /// Anchor the sign of ω at the next sample, as
+    /// [`RateSolver::set_rate_prior`] does for the filter. The filter
+    /// restarts there, so smoothing does not cross that sample: the samples
+    /// before it are smoothed over what came before only.
+    pub fn set_rate_prior(&mut self, omega_ib_b: nalgebra::Vector3<f64>) {
+        self.filter.set_rate_prior(omega_ib_b);
+    }
+
     /// The oldest released solution, if any (input order).
     pub fn pop(&mut self) -> Option<RateSolution> {
         self.ready.pop_front()

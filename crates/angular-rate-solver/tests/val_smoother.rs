@@ -221,3 +221,40 @@ fn val_fixed_lag_matches_the_whole_log_smoother() {
         }
     }
 }
+
+#[test]
+fn val_a_new_prior_cuts_the_smoothing_there() {
+    let n = 300;
+    let cut = 170;
+    let (g, reads, truth) = log(n, 9);
+    // Reference: the first segment smoothed on its own, and the second
+    // segment smoothed on its own from its prior.
+    let first = smooth(&g, truth[0].w, &reads[..cut], cut);
+    let second = smooth(&g, truth[cut].w, &reads[cut..], n);
+    for lag in [4, 40] {
+        let mut s = FixedLagSmoother::new(filter(&g, truth[0].w), lag).unwrap();
+        let mut out = Vec::new();
+        for (k, a) in reads.iter().enumerate() {
+            if k == cut {
+                s.set_rate_prior(truth[cut].w);
+            }
+            s.push(a, DT).unwrap();
+            out.extend(std::iter::from_fn(|| s.pop()));
+        }
+        s.finish().unwrap();
+        out.extend(std::iter::from_fn(|| s.pop()));
+        assert_eq!(out.len(), n);
+        let worst = |a: &[RateSolution], b: &[RateSolution]| {
+            a.iter().zip(b).map(|(x, y)| (x.omega_ib_b - y.omega_ib_b).norm()).fold(0.0, f64::max)
+        };
+        // Whatever the lag, the last sample before the cut is the filter's
+        // own estimate there: nothing after the cut reaches it.
+        assert_eq!(out[cut - 1].omega_ib_b, first[cut - 1].omega_ib_b, "lag {lag}");
+        // A lag longer than the filter's memory gives each segment's own
+        // smoother (a short one sees less than the whole segment).
+        if lag == 40 {
+            assert!(worst(&out[..cut], &first) < 1e-9, "lag {lag}: {}", worst(&out[..cut], &first));
+            assert!(worst(&out[cut..], &second) < 1e-9, "lag {lag}: {}", worst(&out[cut..], &second));
+        }
+    }
+}
