@@ -93,6 +93,10 @@ fn recursive_builder(
     b
 }
 
+/// Lag of `--smooth` without a value, and of `abins calibrate`'s dynamic
+/// passes, samples.
+pub const DEFAULT_SMOOTH_LAG_SAMPLES: usize = 32;
+
 /// The rate stage of [`Chains`]: [`build_solver`]'s solver, or with
 /// `smooth_lag` (samples) the recursive estimator's fixed-lag smoother.
 pub fn build_rate_stage(
@@ -198,7 +202,8 @@ impl RateStage {
         RateStage::Direct { solver, ready: None }
     }
 
-    fn push(&mut self, readings: &[f64], dt_s: f64) -> Result<(), abins_angular_rate::SolverError> {
+    /// One sample in.
+    pub fn push(&mut self, readings: &[f64], dt_s: f64) -> Result<(), abins_angular_rate::SolverError> {
         match self {
             RateStage::Direct { solver, ready } => {
                 *ready = Some(solver.step(readings, dt_s)?);
@@ -208,14 +213,16 @@ impl RateStage {
         }
     }
 
-    fn pop(&mut self) -> Option<RateSolution> {
+    /// The oldest solution not yet taken, once it is ready.
+    pub fn pop(&mut self) -> Option<RateSolution> {
         match self {
             RateStage::Direct { ready, .. } => ready.take(),
             RateStage::Smoothed(s) => s.pop(),
         }
     }
 
-    fn finish(&mut self) -> Result<(), abins_angular_rate::SolverError> {
+    /// End of the data: release every solution held.
+    pub fn finish(&mut self) -> Result<(), abins_angular_rate::SolverError> {
         match self {
             RateStage::Direct { .. } => Ok(()),
             RateStage::Smoothed(s) => s.finish(),

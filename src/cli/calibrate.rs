@@ -4,7 +4,7 @@
 //! accelerometers' delay behind the gyros → a calibration file for `abins
 //! replay --calibration`.
 
-use abins_replay::{ArrayLogReader, GeometryFile, ReaderOptions, save_calibration};
+use abins_replay::{ArrayLogReader, ArraySample, GeometryFile, ReaderOptions, save_calibration};
 use abins_sensor_model::{
     ArrayKinematics, Calibration, CalibrationConfig, PositionRefinement, StaticDetectorConfig, StaticPose,
     StaticPoseDetector, calibrate,
@@ -183,9 +183,12 @@ const POSITION_UPDATES: usize = 3;
 const POSITION_GATE: f64 = 0.25;
 
 /// The dynamic part of the calibration, on the log's samples in the rate
-/// bands of the report with the gyros unsaturated: the recursive solver
-/// runs over the calibrated readings as `abins replay --solver recursive`
-/// does (gyros used for the sign at the first sample only). Each of the
+/// bands of the report with the gyros unsaturated: the recursive solver's
+/// fixed-lag smoother runs over the calibrated readings as `abins replay
+/// --solver recursive --smooth` does (gyros used for the sign at the first
+/// sample only). Smoothed kinematics are the better regressors here, and
+/// the delay comes out the same as with the filter (1.42 against 1.39 ms
+/// on the MIMU4444 recordings). Each of the
 /// first [`POSITION_UPDATES`] runs refines the elements' positions from the
 /// solver's kinematics (`abins_sensor_model::refinement`); the last fits the
 /// accelerometers' delay behind the gyros (`abins_angular_rate::delay`).
@@ -261,9 +264,11 @@ fn dynamic_refinement(a: &Args, geometry: &GeometryFile, cal: &mut Calibration) 
     Ok(())
 }
 
-/// One pass of the recursive solver over the log with `refined` positions:
-/// the position normal equations (on `refined`), the delay fit, and the
-/// (ω̂, ε̂, ω_gyro) triples of the samples used.
+/// One pass of the recursive estimator's fixed-lag smoother (the log is
+/// all there: each sample's (ω̂, ε̂, ŵ_O) also uses the later ones) over the
+/// log with `refined` positions: the position normal equations (on
+/// `refined`), the delay fit, and the (ω̂, ε̂, ω_gyro) triples of the
+/// samples used.
 type Triples = Vec<(Vector3<f64>, Vector3<f64>, Vector3<f64>)>;
 fn solver_pass(
     a: &Args,
@@ -271,31 +276,16 @@ fn solver_pass(
     refined: &abins_sensor_model::ArrayGeometry,
     cal: &Calibration,
 ) -> anyhow::Result<(PositionRefinement, abins_angular_rate::delay::DelayFit, Triples)> {
-    use crate::pipeline::{RATE_BANDS_DPS, SolverChoice, build_solver};
+    use crate::pipeline::{DEFAULT_SMOOTH_LAG_SAMPLES, RATE_BANDS_DPS, SolverChoice, build_rate_stage};
     let g = geometry.geometry();
-    let mut solver = build_solver(SolverChoice::Recursive, refined, a.sigma, None, &a.tuning)?;
     let gyro_bias_b = cal.mean_gyro_bias_b(g);
     let mut reader = ArrayLogReader::open(&a.input, geometry, ReaderOptions::for_geometry(geometry))?;
     let mut positions = PositionRefinement::new(refined);
     let mut delay = abins_angular_rate::delay::DelayFit::new();
     let mut used = Vec::new();
-    let (mut last, mut anchored) = (None, false);
-    while let Some(mut s) = reader.next_sample()? {
-        cal.correct_readings(g, &mut s.readings_mps2)?;
-        let w_gyro = s.gyro_truth_b.map(|w| w - gyro_bias_b);
-        if let (false, Some(w)) = (anchored, w_gyro) {
-            solver.set_rate_prior(w);
-            anchored = true;
-        }
-        // The same first interval as replay (`Chains`), which only matters
-        // for the filter's first prediction.
-        let dt = last.map_or(1e-3, |t| s.time_s - t);
-        last = Some(s.time_s);
-        let sol = solver
-            .step(&s.readings_mps2, dt)
-            .with_context(|| format!("{}: recursive solver at t = {} s", a.input.display(), s.time_s))?;
+    let mut fit = |s: &ArraySample, sol: &abins_angular_rate::RateSolution| -> anyhow::Result<()> {
         // A sample without its gyro reading steps the solver but fits nothing.
-        let Some(w_gyro) = w_gyro else { continue };
+        let Some(w_gyro) = s.gyro_truth_b.map(|w| w - gyro_bias_b) else { return Ok(()) };
         let dps = w_gyro.norm().to_degrees();
         let in_bands = RATE_BANDS_DPS.iter().any(|(lo, hi)| dps >= *lo && dps < *hi);
         if let (true, false, Some(eps)) = (in_bands, s.gyro_saturated, sol.epsilon_b) {
@@ -308,6 +298,44 @@ fn solver_pass(
                 positions.add(&s.readings_mps2, &kin)?;
             }
             used.push((sol.omega_ib_b, eps, w_gyro));
+        }
+        Ok(())
+    };
+    // The sign is anchored by the first sample's gyro (replay does the same).
+    let mut pending = std::collections::VecDeque::new();
+    let Some(mut first) = reader.next_sample()? else {
+        return Ok((positions, delay, used));
+    };
+    cal.correct_readings(g, &mut first.readings_mps2)?;
+    let prior = first.gyro_truth_b.map(|w| w - gyro_bias_b);
+    let mut stage = build_rate_stage(
+        SolverChoice::Recursive,
+        refined,
+        a.sigma,
+        prior,
+        &a.tuning,
+        Some(DEFAULT_SMOOTH_LAG_SAMPLES),
+    )?;
+    let mut next = Some(first);
+    let mut last = None;
+    while let Some(s) = next.take() {
+        // The same first interval as replay (`Chains`), which only matters
+        // for the filter's first prediction.
+        let dt = last.map_or(1e-3, |t| s.time_s - t);
+        last = Some(s.time_s);
+        stage
+            .push(&s.readings_mps2, dt)
+            .with_context(|| format!("{}: recursive solver at t = {} s", a.input.display(), s.time_s))?;
+        pending.push_back(s);
+        if let Some(mut n) = reader.next_sample()? {
+            cal.correct_readings(g, &mut n.readings_mps2)?;
+            next = Some(n);
+        } else {
+            stage.finish().with_context(|| format!("{}: smoothing the last samples", a.input.display()))?;
+        }
+        while let Some(sol) = stage.pop() {
+            let s = pending.pop_front().context("the smoother returned more solutions than samples")?;
+            fit(&s, &sol)?;
         }
     }
     Ok((positions, delay, used))

@@ -62,6 +62,7 @@ pub struct Args {
     /// Smooth the recursive estimator over this many later samples (fixed-lag
     /// RTS; `--smooth` alone: 32). For replay, where the whole log is there:
     /// each ω also uses the samples after it. Needs `--solver recursive`.
+    /// (The default is `pipeline::DEFAULT_SMOOTH_LAG_SAMPLES`.)
     #[arg(long, value_name = "SAMPLES", num_args = 0..=1, default_missing_value = "32")]
     pub smooth: Option<usize>,
     /// No progress bar.
