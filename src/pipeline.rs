@@ -1,6 +1,7 @@
 //! The two chains on one stream of array samples:
 //!
-//! * accelerometric: readings → angular-rate solver → (ω, w_O) → strapdown;
+//! * accelerometric: readings → angular-rate solver (or the recursive
+//!   estimator's fixed-lag smoother) → (ω, w_O) → strapdown;
 //! * gyro-based (where the log has gyros): gyro rates + the solver's w_O →
 //!   the same strapdown, so the two differ only in where ω comes from;
 //!

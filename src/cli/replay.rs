@@ -600,11 +600,12 @@ fn print_bands(bands: &[crate::pipeline::BandSummary]) {
 
 pub fn print_summary(s: &Summary) {
     println!(
-        "{} samples from {} ({} accelerometers, solver {:?})",
+        "{} samples from {} ({} accelerometers, solver {:?}{})",
         s.samples_read,
         s.input.display(),
         s.elements,
-        s.solver
+        s.solver,
+        s.smoother_lag_samples.map_or(String::new(), |n| format!(", smoothed over {n} later samples"))
     );
     if s.degraded.accel_saturated > 0 {
         println!(
