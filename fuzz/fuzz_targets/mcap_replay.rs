@@ -3,15 +3,18 @@
 //! streaming `ArrayLogReader` with the embedded geometry and with both
 //! fixtures (array-message and eight-IMU topics), and every sample it
 //! returns through the angular-rate solver and the strapdown chain, as
-//! `abins replay` does.
+//! `abins replay` does, and through the recursive estimator's fixed-lag
+//! smoother (`abins replay --smooth`).
 //!
 //! Properties: nothing panics; the reader never returns more samples than
 //! messages it read, and counts what it returned; readings it returns are
 //! finite; a solver or strapdown step that succeeds gives finite output
-//! (bad numbers are errors or flagged quality, never NaN downstream).
+//! (bad numbers are errors or flagged quality, never NaN downstream); the
+//! smoother returns one finite solution for every sample it took, in the
+//! end.
 #![no_main]
 
-use abins_angular_rate::{ClosedFormSixRadial, LeastSquares, RateSolver};
+use abins_angular_rate::{ClosedFormSixRadial, FixedLagSmoother, LeastSquares, RateSolver, Recursive};
 use abins_attitude::{RateAlgorithm, RateSample};
 use abins_fuzz::{mimu4444, scratch_file, six_radial};
 use abins_navigation::{EarthModel, ImuInput, NavState, Strapdown};
@@ -31,6 +34,14 @@ fn solver_for(geometry: &GeometryFile) -> Option<Box<dyn RateSolver>> {
 fn replay(path: &Path, geometry: &GeometryFile) {
     let Ok(mut reader) = ArrayLogReader::open(path, geometry, ReaderOptions::for_geometry(geometry)) else { return };
     let mut solver = solver_for(geometry);
+    // A short lag, so that blocks are released often.
+    let mut smoother = Recursive::builder(geometry.geometry())
+        .reading_sigma(0.01)
+        .with_initial_rate(Vector3::new(1.0, 2.0, 3.0))
+        .build()
+        .ok()
+        .map(|f| FixedLagSmoother::new(f, 3).expect("lag 3 is valid"));
+    let (mut smoother_took, mut smoother_gave) = (0u64, 0u64);
     let initial = NavState {
         time_s: 0.0,
         lat_rad: 0.8,
@@ -51,6 +62,15 @@ fn replay(path: &Path, geometry: &GeometryFile) {
         assert!(last_time.is_none_or(|t| sample.time_s > t), "time does not increase");
         let dt = last_time.map_or(1e-3, |t| sample.time_s - t);
         last_time = Some(sample.time_s);
+        if let Some(sm) = smoother.as_mut() {
+            if sm.push(&sample.readings_mps2, dt).is_ok() {
+                smoother_took += 1;
+            }
+            while let Some(sol) = sm.pop() {
+                smoother_gave += 1;
+                assert!(sol.omega_ib_b.iter().all(|x| x.is_finite()), "non-finite smoothed solution {sol:?}");
+            }
+        }
         let Some(solver) = solver.as_mut() else { continue };
         let Ok(sol) = solver.step(&sample.readings_mps2, dt) else { continue };
         assert!(sol.omega_ib_b.iter().chain(sol.f_o_b.iter()).all(|x| x.is_finite()), "non-finite solution {sol:?}");
@@ -68,6 +88,17 @@ fn replay(path: &Path, geometry: &GeometryFile) {
                 [state.lat_rad, state.lon_rad, state.alt_m].iter().chain(state.v_n.iter()).all(|x| x.is_finite())
                     && state.q_nb.coords.iter().all(|x| x.is_finite());
             assert!(finite, "non-finite navigation state {state:?}");
+        }
+    }
+    if let Some(sm) = smoother.as_mut() {
+        // A non-finite backward pass is an error (and stops the replay);
+        // otherwise every sample taken comes out.
+        if sm.finish().is_ok() {
+            while let Some(sol) = sm.pop() {
+                smoother_gave += 1;
+                assert!(sol.omega_ib_b.iter().all(|x| x.is_finite()), "non-finite smoothed solution {sol:?}");
+            }
+            assert_eq!(smoother_gave, smoother_took, "the smoother lost samples");
         }
     }
     let stats = reader.stats();

@@ -41,7 +41,13 @@ pub struct FixedLagSmoother {
     /// Smoothed states of the window, from the last backward pass.
     scratch: Vec<(Vector9, Matrix9)>,
     ready: VecDeque<RateSolution>,
+    /// A backward pass went non-finite: every later call fails.
+    failed: bool,
 }
+
+/// The error of a backward pass that went non-finite, and of every call
+/// after it.
+const NON_FINITE: SolverError = SolverError::Singular { what: "smoother (non-finite smoothed state)" };
 
 impl FixedLagSmoother {
     /// Smooth `filter`'s estimates over `lag_samples` (≥ 1) later samples.
@@ -56,6 +62,7 @@ impl FixedLagSmoother {
             window: VecDeque::with_capacity(2 * lag_samples),
             scratch: Vec::with_capacity(2 * lag_samples),
             ready: VecDeque::with_capacity(lag_samples),
+            failed: false,
         })
     }
 
@@ -71,10 +78,13 @@ impl FixedLagSmoother {
 
     /// Filter one sample (arguments as [`RateSolver::step`]); when enough
     /// samples are held, smooth and release a block for [`Self::pop`]. A
-    /// sample the filter refuses leaves everything as it was; a
-    /// non-finite backward pass (overflow on absurd input) is an error
-    /// after which the smoother cannot be trusted.
+    /// sample the filter refuses leaves everything as it was. A
+    /// non-finite backward pass (overflow on absurd input) is an error,
+    /// and so is every later `push` or `finish`: the samples held are lost.
     pub fn push(&mut self, readings: &[f64], dt_s: f64) -> Result<(), SolverError> {
+        if self.failed {
+            return Err(NON_FINITE);
+        }
         let step = self.filter.step_recorded(readings, dt_s)?;
         self.window.push_back(step);
         if self.window.len() >= 2 * self.lag {
@@ -105,6 +115,9 @@ impl FixedLagSmoother {
     /// samples have fewer later samples behind them (the very last is the
     /// filter's own estimate). Pushing may continue afterwards.
     pub fn finish(&mut self) -> Result<(), SolverError> {
+        if self.failed {
+            return Err(NON_FINITE);
+        }
         self.release(self.window.len())
     }
 
@@ -126,7 +139,8 @@ impl FixedLagSmoother {
             };
         }
         if self.scratch[..count].iter().any(|(x, p)| x.iter().chain(p.iter()).any(|v| !v.is_finite())) {
-            return Err(SolverError::Singular { what: "smoother (non-finite smoothed state)" });
+            self.failed = true;
+            return Err(NON_FINITE);
         }
         for (step, (x, p)) in self.window.drain(..count).zip(&self.scratch) {
             self.ready.push_back(FilterStep::solution_of(x, p, step.sign_ambiguous));
@@ -158,7 +172,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_zero_lag_is_refused() {
+    fn a_zero_lag_is_refused_and_a_broken_pass_stops_everything() {
         let g = abins_sensor_model::ArrayGeometry::try_new(
             (0..12)
                 .map(|i| {
@@ -171,6 +185,18 @@ mod tests {
         )
         .unwrap();
         let filter = Recursive::builder(&g).build().unwrap();
-        assert!(matches!(FixedLagSmoother::new(filter, 0), Err(SolverError::InvalidParameter { .. })));
+        assert!(matches!(FixedLagSmoother::new(filter.clone(), 0), Err(SolverError::InvalidParameter { .. })));
+
+        // A backward pass that overflows (white box: a held covariance made
+        // huge) is an error, and so is everything after it.
+        let mut s = FixedLagSmoother::new(filter, 5).unwrap();
+        let readings = vec![0.0; 12];
+        s.push(&readings, 1e-3).unwrap();
+        s.push(&readings, 1e-3).unwrap();
+        s.window[0].p *= f64::MAX;
+        assert_eq!(s.finish(), Err(NON_FINITE));
+        assert_eq!(s.pop(), None);
+        assert_eq!(s.push(&readings, 1e-3), Err(NON_FINITE));
+        assert_eq!(s.finish(), Err(NON_FINITE));
     }
 }

@@ -119,3 +119,58 @@ fn regress_planar_and_nearly_planar_geometries_are_refused() {
         assert!(matches!(rec, Err(SolverError::RankDeficient { .. })), "thickness {thickness}: {:?}", rec.err());
     }
 }
+
+/// The same absurd readings and steps through the fixed-lag smoother: each
+/// push is taken or refused by the input checks; what it releases is
+/// finite; at the end every sample taken has come out, or the smoother
+/// says its backward pass broke down and refuses everything after.
+#[test]
+fn regress_the_smoother_never_releases_non_finite_rates_or_loses_samples() {
+    use abins_angular_rate::FixedLagSmoother;
+    let mut rng = StdRng::seed_from_u64(4);
+    let g = triads(&box_corners(0.02, 0.02, 0.02));
+    let w = Vector3::new(3.0, -2.0, 5.0);
+    let filter = Recursive::builder(&g).reading_sigma(0.01).with_initial_rate(w).build().unwrap();
+    let mut s = FixedLagSmoother::new(filter, 3).unwrap();
+    let (mut taken, mut released, mut broke) = (0usize, 0usize, false);
+    let drain = |s: &mut FixedLagSmoother, released: &mut usize| {
+        while let Some(x) = s.pop() {
+            assert!(finite(&x), "{x:?}");
+            *released += 1;
+        }
+    };
+    for scale in [1.0, 1e6, 1e8, -1e8, 1e30, f64::MAX] {
+        for dt in [1e-3, 1e-300, 1e-9, 1e7, 1e300] {
+            let sane = noisy(&g, w, 1e-3, &mut rng);
+            let absurd: Vec<f64> = noisy(&g, w, 1e-3, &mut rng).iter().map(|x| x * scale).collect();
+            for (r, dt) in [(&sane, 1e-3), (&absurd, dt), (&sane, 1e-3)] {
+                match s.push(r, dt) {
+                    Ok(()) => taken += 1,
+                    Err(SolverError::Singular { what }) if what.starts_with("smoother") => broke = true,
+                    Err(e) => assert!(
+                        matches!(
+                            e,
+                            SolverError::ReadingOutOfRange { .. }
+                                | SolverError::TimeStepOutOfRange { .. }
+                                | SolverError::NonFiniteReading { .. }
+                        ),
+                        "scale {scale:e}, dt {dt:e}: {e}"
+                    ),
+                }
+                drain(&mut s, &mut released);
+            }
+        }
+    }
+    match s.finish() {
+        Ok(()) => {
+            drain(&mut s, &mut released);
+            assert!(!broke);
+            assert_eq!(released, taken, "samples lost");
+        }
+        Err(e) => {
+            assert!(broke, "finish failed without a broken backward pass: {e}");
+            assert!(s.push(&noisy(&g, w, 1e-3, &mut rng), 1e-3).is_err(), "a broken smoother took a sample");
+        }
+    }
+    println!("smoother: {taken} samples taken, {released} released, backward pass broke down: {broke}");
+}
