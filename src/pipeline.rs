@@ -94,7 +94,7 @@ fn recursive_builder(
     b
 }
 
-/// Lag of `--smooth` without a value, and of `abins calibrate`'s dynamic
+/// Default `--smooth-lag`, and the lag of `abins calibrate`'s dynamic
 /// passes, samples.
 pub const DEFAULT_SMOOTH_LAG_SAMPLES: usize = 32;
 
@@ -115,7 +115,7 @@ pub fn build_rate_stage(
                 anyhow::bail!("--smooth smooths the recursive estimator: use it with --solver recursive");
             }
             let filter = recursive_builder(geometry, sigma_mps2, prior, tuning).build().context("recursive solver")?;
-            Ok(RateStage::Smoothed(Box::new(FixedLagSmoother::new(filter, lag).context("--smooth")?)))
+            Ok(RateStage::Smoothed(Box::new(FixedLagSmoother::new(filter, lag).context("--smooth-lag")?)))
         }
     }
 }

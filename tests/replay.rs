@@ -358,7 +358,7 @@ fn val_smoothing_uses_later_samples_and_keeps_every_sample() {
     };
     let (filtered, t_filtered) = run("filtered", &[]);
     let (smoothed, t_smoothed) = run("smoothed", &["--smooth"]);
-    let (_, t_lag1) = run("lag1", &["--smooth", "1"]);
+    let (_, t_lag1) = run("lag1", &["--smooth", "--smooth-lag", "1"]);
     assert_eq!(smoothed["smoother_lag_samples"].as_u64(), Some(32));
     assert_eq!(filtered["smoother_lag_samples"], serde_json::Value::Null);
     assert_eq!(smoothed["samples_read"], filtered["samples_read"]);
@@ -378,6 +378,8 @@ fn val_smoothing_uses_later_samples_and_keeps_every_sample() {
     eprintln!("median scatter {scatter:.5} m/s², 0.972 σ = {:.5} m/s²", 0.972 * sigma_true);
     assert!((scatter / (0.972 * sigma_true) - 1.0).abs() < 0.08, "scatter {scatter} m/s², σ {sigma_true} m/s²");
 
+    let o = abins(&["replay", s(&log), "--solver", "recursive", "--smooth-lag", "8", "--quiet"]);
+    assert!(!o.status.success() && stderr(&o).contains("--smooth"), "a lag without --smooth: {}", stderr(&o));
     let o = abins(&["replay", s(&log), "--solver", "lsq", "--smooth", "--quiet"]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("--smooth") && stderr(&o).contains("--solver recursive"), "{}", stderr(&o));

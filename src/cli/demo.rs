@@ -109,7 +109,8 @@ fn accelerometric(out_dir: &Path) -> anyhow::Result<()> {
             report: Some(out_dir.join(format!("report_{grade}"))),
             calibration: None,
             max_gap: 60.0,
-            smooth: None,
+            smooth: false,
+            smooth_lag: crate::pipeline::DEFAULT_SMOOTH_LAG_SAMPLES,
             quiet: true,
         };
         let summary = replay::replay(&args)?;

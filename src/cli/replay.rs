@@ -59,12 +59,14 @@ pub struct Args {
     /// error (a log with an hour-long hole is two recordings: split it).
     #[arg(long, value_name = "SECONDS", default_value_t = 60.0)]
     pub max_gap: f64,
-    /// Smooth the recursive estimator over this many later samples (fixed-lag
-    /// RTS; `--smooth` alone: 32). For replay, where the whole log is there:
-    /// each ω also uses the samples after it. Needs `--solver recursive`.
-    /// (The default is `pipeline::DEFAULT_SMOOTH_LAG_SAMPLES`.)
-    #[arg(long, value_name = "SAMPLES", num_args = 0..=1, default_missing_value = "32")]
-    pub smooth: Option<usize>,
+    /// Smooth the recursive estimator (fixed-lag RTS): for replay, where the
+    /// whole log is there, each ω also uses the samples after it. Needs
+    /// `--solver recursive`.
+    #[arg(long)]
+    pub smooth: bool,
+    /// With `--smooth`: how many later samples each ω uses.
+    #[arg(long, value_name = "SAMPLES", requires = "smooth", default_value_t = crate::pipeline::DEFAULT_SMOOTH_LAG_SAMPLES)]
+    pub smooth_lag: usize,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -353,7 +355,8 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         Some(c) => c.calibration.refined_geometry(geometry.geometry())?,
         None => geometry.geometry().clone(),
     };
-    let rate_stage = build_rate_stage(solver_choice, &solver_geometry, a.sigma, prior, &a.tuning, a.smooth)?;
+    let rate_stage =
+        build_rate_stage(solver_choice, &solver_geometry, a.sigma, prior, &a.tuning, a.smooth.then_some(a.smooth_lag))?;
     // The calibration's accelerometer delay, applied where the solver gives ε.
     let accel_delay_s = calibration
         .as_ref()
@@ -513,7 +516,7 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         input: a.input.clone(),
         solver: solver_choice,
         accel_delay_s,
-        smoother_lag_samples: a.smooth,
+        smoother_lag_samples: a.smooth.then_some(a.smooth_lag),
         elements: geometry.geometry().len(),
         samples_read,
         samples_used: samples_read,
