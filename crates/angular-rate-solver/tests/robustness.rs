@@ -34,6 +34,17 @@ fn noisy(g: &abins_sensor_model::ArrayGeometry, w: Vector3<f64>, sigma: f64, rng
     r
 }
 
+/// The input checks' own errors (× f64::MAX overflows to infinity), not a
+/// failure somewhere inside.
+fn refused_by_input_checks(e: &SolverError) -> bool {
+    matches!(
+        e,
+        SolverError::ReadingOutOfRange { .. }
+            | SolverError::TimeStepOutOfRange { .. }
+            | SolverError::NonFiniteReading { .. }
+    )
+}
+
 fn geometry_of(name: &str) -> abins_sensor_model::ArrayGeometry {
     if name == "closed form" { six_radial(0.1) } else { triads(&box_corners(0.02, 0.02, 0.02)) }
 }
@@ -72,17 +83,7 @@ fn regress_absurd_readings_and_time_steps_never_give_non_finite_rates() {
                 let r: Vec<f64> = noisy(&g, w, 1e-3, &mut rng).iter().map(|x| x * scale).collect();
                 match solver.step(&r, dt) {
                     Ok(s) => assert!(finite(&s), "{name}, scale {scale:e}, dt {dt:e}: {s:?}"),
-                    // Refused by the input checks (× f64::MAX overflows to
-                    // infinity), not failing somewhere inside.
-                    Err(e) => assert!(
-                        matches!(
-                            e,
-                            SolverError::ReadingOutOfRange { .. }
-                                | SolverError::TimeStepOutOfRange { .. }
-                                | SolverError::NonFiniteReading { .. }
-                        ),
-                        "{name}, scale {scale:e}, dt {dt:e}: {e}"
-                    ),
+                    Err(e) => assert!(refused_by_input_checks(&e), "{name}, scale {scale:e}, dt {dt:e}: {e}"),
                 }
                 // And the solver recovers on the next sane sample.
                 let s = solver.step(&noisy(&g, w, 1e-3, &mut rng), 1e-3).unwrap();
@@ -147,15 +148,7 @@ fn regress_the_smoother_never_releases_non_finite_rates_or_loses_samples() {
                 match s.push(r, dt) {
                     Ok(()) => taken += 1,
                     Err(SolverError::Singular { what }) if what.starts_with("smoother") => broke = true,
-                    Err(e) => assert!(
-                        matches!(
-                            e,
-                            SolverError::ReadingOutOfRange { .. }
-                                | SolverError::TimeStepOutOfRange { .. }
-                                | SolverError::NonFiniteReading { .. }
-                        ),
-                        "scale {scale:e}, dt {dt:e}: {e}"
-                    ),
+                    Err(e) => assert!(refused_by_input_checks(&e), "scale {scale:e}, dt {dt:e}: {e}"),
                 }
                 drain(&mut s, &mut released);
             }
