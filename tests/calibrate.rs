@@ -97,29 +97,26 @@ fn val_calibrate_recovers_each_imus_own_biases() {
     std::fs::write(&static_only, lines.join("\n")).unwrap();
     let medians = |calibration: &std::path::Path, name: &str| {
         let report = dir.join(name);
-        let o = abins(&[
-            "replay",
-            arg(&log),
-            "--calibration",
-            arg(calibration),
-            "--solver",
-            "recursive",
-            "--sigma",
-            "0.02",
-            "--angular-accel-noise",
-            "300",
-            "--quiet",
-            "--earth",
-            "flat",
-            "--lat",
-            "59",
-            "--lon",
-            "18",
-            "--report",
-            arg(&report),
-        ]);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let s = common::summary(&report);
+        let (_, s) = common::replay_ok(
+            &log,
+            &report,
+            &[
+                "--calibration",
+                arg(calibration),
+                "--solver",
+                "recursive",
+                "--sigma",
+                "0.02",
+                "--angular-accel-noise",
+                "300",
+                "--earth",
+                "flat",
+                "--lat",
+                "59",
+                "--lon",
+                "18",
+            ],
+        );
         let bands = s["rate_bands"].as_array().unwrap().clone();
         bands.iter().filter_map(|b| b["median_rel_error"].as_f64()).collect::<Vec<_>>()
     };

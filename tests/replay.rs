@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{abins, arg as s, fixture, scratch, simulate, stderr, summary, write_array_log};
+use common::{abins, arg as s, fixture, replay_ok, scratch, simulate, stderr, summary, write_array_log};
 use std::path::Path;
 
 const TUMBLE: &str = "kind = \"tumbling\"\nduration_s = 10.0\n";
@@ -178,10 +178,8 @@ fn regress_gaps_are_counted_and_warned() {
     let log = dir.join("gap.mcap");
     write_gap_log(&log, 150, 500_000_000); // 0.5 s missing after sample 149
     let report = dir.join("report");
-    let o = abins(&["replay", s(&log), "--quiet", "--lat", "10", "--lon", "20", "--report", s(&report)]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    let (o, summary) = replay_ok(&log, &report, &["--lat", "10", "--lon", "20"]);
     assert!(stderr(&o).contains("gap"), "{}", stderr(&o));
-    let summary = summary(&report);
     assert_eq!(summary["gaps"]["count"].as_u64(), Some(1), "{summary}");
     assert!((summary["gaps"]["longest_s"].as_f64().unwrap() - 0.501).abs() < 1e-9);
     std::fs::remove_dir_all(&dir).unwrap();
@@ -200,9 +198,7 @@ fn regress_nan_readings_and_repeated_stamps_are_skipped_and_counted() {
         }
     });
     let report = dir.join("report");
-    let o = abins(&["replay", s(&log), "--quiet", "--lat", "10", "--lon", "20", "--report", s(&report)]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let summary = summary(&report);
+    let (_, summary) = replay_ok(&log, &report, &["--lat", "10", "--lon", "20"]);
     let skipped = &summary["reader"]["skipped"];
     assert_eq!(skipped["non_finite_reading"].as_u64(), Some(2), "{summary}");
     assert!(skipped["repeated_stamp"].as_u64().unwrap_or(0) >= 1, "{summary}");
@@ -237,10 +233,8 @@ fn regress_rest_is_reported_as_below_effective_use() {
     let log = dir.join("rest.mcap");
     simulate(&dir, REST_5S, "six_radial_rho0.1.toml", "100", &[], &log);
     let report = dir.join("report");
-    let o = abins(&["replay", s(&log), "--quiet", "--report", s(&report)]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    let (_, summary) = replay_ok(&log, &report, &[]);
     let text = std::fs::read_to_string(report.join("summary.json")).unwrap();
-    let summary = summary(&report);
     assert_eq!(summary["degraded"]["below_effective_use"].as_u64(), Some(501), "{summary}");
     assert!(!text.contains("NaN") && !text.contains("inf"), "{text}");
     std::fs::remove_dir_all(&dir).unwrap();
@@ -290,10 +284,8 @@ fn regress_saturated_accelerometers_are_counted_as_degraded() {
     let log = dir.join("sat.mcap");
     simulate(&dir, TUMBLE, "six_radial_rho0.1.toml", "200", &["--errors", s(&errors)], &log);
     let report = dir.join("report");
-    let o = abins(&["replay", s(&log), "--quiet", "--report", s(&report)]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    let (o, summary) = replay_ok(&log, &report, &[]);
     assert!(String::from_utf8_lossy(&o.stdout).contains("saturated accelerometer reading"));
-    let summary = summary(&report);
     let saturated = summary["degraded"]["accel_saturated"].as_u64().unwrap();
     let read = summary["samples_read"].as_u64().unwrap();
     assert!(saturated > read / 2 && saturated <= read, "{saturated} of {read}: {summary}");
@@ -327,10 +319,7 @@ fn regress_a_huge_gap_is_refused_by_name() {
     assert!(!o.status.success() && stderr(&o).contains("--max-gap must be"), "{}", stderr(&o));
     // A 2 s gap with --max-gap 10 is integrated across, counted, and finite.
     write_gap_log(&log, 150, 2_000_000_000);
-    let o =
-        abins(&["replay", s(&log), "--quiet", "--max-gap", "10", "--lat", "10", "--lon", "20", "--report", s(&report)]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let summary = summary(&report);
+    let (_, summary) = replay_ok(&log, &report, &["--max-gap", "10", "--lat", "10", "--lon", "20"]);
     assert_eq!(summary["gaps"]["count"].as_u64(), Some(1), "{summary}");
     assert_all_finite(&summary, "summary");
     std::fs::remove_dir_all(&dir).unwrap();
@@ -348,13 +337,11 @@ fn val_smoothing_uses_later_samples_and_keeps_every_sample() {
     simulate(&dir, TUMBLE, "mimu4444.toml", "200", &["--errors", s(&errors)], &log);
     let run = |name: &str, extra: &[&str]| {
         let report = dir.join(name);
-        let mut args =
-            vec!["replay", s(&log), "--solver", "recursive", "--sigma", "0.03", "--quiet", "--report", s(&report)];
+        let mut args = vec!["--solver", "recursive", "--sigma", "0.03"];
         args.extend_from_slice(extra);
-        let o = abins(&args);
-        assert!(o.status.success(), "{}", stderr(&o));
+        let (_, summary) = replay_ok(&log, &report, &args);
         let rows = csv_columns(&report.join("timeseries.csv"), &["time"]);
-        (summary(&report), rows.into_iter().map(|r| r[0]).collect::<Vec<f64>>())
+        (summary, rows.into_iter().map(|r| r[0]).collect::<Vec<f64>>())
     };
     let (filtered, t_filtered) = run("filtered", &[]);
     let (smoothed, t_smoothed) = run("smoothed", &["--smooth"]);

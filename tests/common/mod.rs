@@ -51,6 +51,17 @@ pub fn simulate(dir: &Path, toml: &str, geometry: &str, rate: &str, extra: &[&st
     assert!(o.status.success(), "{}", stderr(&o));
 }
 
+/// `abins replay LOG --quiet --report REPORT EXTRA…`; asserts success and
+/// returns the output and the report's `summary.json`.
+pub fn replay_ok(log: &Path, report: &Path, extra: &[&str]) -> (Output, serde_json::Value) {
+    let mut args = vec!["replay", arg(log), "--quiet", "--report", arg(report)];
+    args.extend_from_slice(extra);
+    let o = abins(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary = summary(report);
+    (o, summary)
+}
+
 /// The `summary.json` of a report directory.
 pub fn summary(report: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(report.join("summary.json")).unwrap()).unwrap()
