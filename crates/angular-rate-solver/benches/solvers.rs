@@ -36,16 +36,24 @@ fn samples_with(g: &ArrayGeometry, sigma: f64, cone: f64, oy: f64, oz: f64) -> V
     out
 }
 
-fn bench_solver<S: RateSolver + Clone>(c: &mut Criterion, name: &str, solver: S, data: &[f64]) {
-    let n = solver.reading_count();
+/// `BATCH` samples of `n` readings each through a fresh clone of `state`,
+/// `step` once per sample (throughput in samples/s).
+fn bench_batch<S: Clone>(
+    c: &mut Criterion,
+    name: &str,
+    state: &S,
+    n: usize,
+    data: &[f64],
+    step: impl Fn(&mut S, &[f64]),
+) {
     let mut group = c.benchmark_group(name);
     group.throughput(Throughput::Elements(BATCH as u64));
     group.bench_function("batch", |b| {
         b.iter_batched_ref(
-            || solver.clone(),
+            || state.clone(),
             |s| {
                 for a in data.chunks_exact(n) {
-                    black_box(s.step(black_box(a), DT).unwrap());
+                    step(s, black_box(a));
                 }
             },
             BatchSize::SmallInput,
@@ -54,30 +62,21 @@ fn bench_solver<S: RateSolver + Clone>(c: &mut Criterion, name: &str, solver: S,
     group.finish();
 }
 
-/// The smoother: push every sample, pop what is released, finish.
-fn bench_smoother(c: &mut Criterion, name: &str, smoother: FixedLagSmoother, data: &[f64]) {
-    let n = smoother.reading_count();
-    let mut group = c.benchmark_group(name);
-    group.throughput(Throughput::Elements(BATCH as u64));
-    group.bench_function("batch", |b| {
-        b.iter_batched_ref(
-            || smoother.clone(),
-            |s| {
-                for a in data.chunks_exact(n) {
-                    s.push(black_box(a), DT).unwrap();
-                    while let Some(x) = s.pop() {
-                        black_box(x);
-                    }
-                }
-                s.finish().unwrap();
-                while let Some(x) = s.pop() {
-                    black_box(x);
-                }
-            },
-            BatchSize::SmallInput,
-        )
+fn bench_solver<S: RateSolver + Clone>(c: &mut Criterion, name: &str, solver: S, data: &[f64]) {
+    bench_batch(c, name, &solver, solver.reading_count(), data, |s, a| {
+        black_box(s.step(a, DT).unwrap());
     });
-    group.finish();
+}
+
+/// The smoother: push every sample and pop what is released (the last
+/// `lag` to `2·lag` samples of the batch stay held: a constant share).
+fn bench_smoother(c: &mut Criterion, name: &str, smoother: FixedLagSmoother, data: &[f64]) {
+    bench_batch(c, name, &smoother, smoother.reading_count(), data, |s, a| {
+        s.push(a, DT).unwrap();
+        while let Some(x) = s.pop() {
+            black_box(x);
+        }
+    });
 }
 
 fn benches(c: &mut Criterion) {
@@ -164,21 +163,9 @@ fn bench_sequential(c: &mut Criterion, g: &ArrayGeometry, data: &[f64], prior: V
         q_eps2: 3000.0 * 3000.0,
         q_f2: 1e6,
     };
-    let n = g.len();
-    let mut group = c.benchmark_group("sequential_scalar_ekf_24");
-    group.throughput(Throughput::Elements(BATCH as u64));
-    group.bench_function("batch", |b| {
-        b.iter_batched_ref(
-            || ekf.clone(),
-            |s| {
-                for a in data.chunks_exact(n) {
-                    black_box(s.step(black_box(a), DT));
-                }
-            },
-            BatchSize::SmallInput,
-        )
+    bench_batch(c, "sequential_scalar_ekf_24", &ekf, g.len(), data, |s, a| {
+        black_box(s.step(a, DT));
     });
-    group.finish();
 }
 
 criterion_group!(solvers, benches);
