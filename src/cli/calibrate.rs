@@ -276,7 +276,7 @@ fn solver_pass(
     refined: &abins_sensor_model::ArrayGeometry,
     cal: &Calibration,
 ) -> anyhow::Result<(PositionRefinement, abins_angular_rate::delay::DelayFit, Triples)> {
-    use crate::pipeline::{DEFAULT_SMOOTH_LAG_SAMPLES, RATE_BANDS_DPS, SolverChoice, build_rate_stage};
+    use crate::pipeline::{DEFAULT_SMOOTH_LAG_SAMPLES, RATE_BANDS_DPS, RateStage, SolverChoice, build_rate_stage};
     let g = geometry.geometry();
     let gyro_bias_b = cal.mean_gyro_bias_b(g);
     let mut reader = ArrayLogReader::open(&a.input, geometry, ReaderOptions::for_geometry(geometry))?;
@@ -301,24 +301,29 @@ fn solver_pass(
         }
         Ok(())
     };
-    // The sign is anchored by the first sample's gyro (replay does the same).
     let mut pending = std::collections::VecDeque::new();
-    let Some(mut first) = reader.next_sample()? else {
-        return Ok((positions, delay, used));
+    let mut drain = |stage: &mut RateStage, pending: &mut std::collections::VecDeque<ArraySample>| {
+        while let Some(sol) = stage.pop() {
+            let s = pending.pop_front().context("the smoother returned more solutions than samples")?;
+            fit(&s, &sol)?;
+        }
+        anyhow::Ok(())
     };
-    cal.correct_readings(g, &mut first.readings_mps2)?;
-    let prior = first.gyro_truth_b.map(|w| w - gyro_bias_b);
-    let mut stage = build_rate_stage(
-        SolverChoice::Recursive,
-        refined,
-        a.sigma,
-        prior,
-        &a.tuning,
-        Some(DEFAULT_SMOOTH_LAG_SAMPLES),
-    )?;
-    let mut next = Some(first);
-    let mut last = None;
-    while let Some(s) = next.take() {
+    let (mut stage, mut last) = (None, None);
+    while let Some(mut s) = reader.next_sample()? {
+        cal.correct_readings(g, &mut s.readings_mps2)?;
+        let stage = match &mut stage {
+            Some(st) => st,
+            // The sign is anchored by the first sample's gyro, as in replay.
+            None => stage.insert(build_rate_stage(
+                SolverChoice::Recursive,
+                refined,
+                a.sigma,
+                s.gyro_truth_b.map(|w| w - gyro_bias_b),
+                &a.tuning,
+                Some(DEFAULT_SMOOTH_LAG_SAMPLES),
+            )?),
+        };
         // The same first interval as replay (`Chains`), which only matters
         // for the filter's first prediction.
         let dt = last.map_or(1e-3, |t| s.time_s - t);
@@ -327,16 +332,11 @@ fn solver_pass(
             .push(&s.readings_mps2, dt)
             .with_context(|| format!("{}: recursive solver at t = {} s", a.input.display(), s.time_s))?;
         pending.push_back(s);
-        if let Some(mut n) = reader.next_sample()? {
-            cal.correct_readings(g, &mut n.readings_mps2)?;
-            next = Some(n);
-        } else {
-            stage.finish().with_context(|| format!("{}: smoothing the last samples", a.input.display()))?;
-        }
-        while let Some(sol) = stage.pop() {
-            let s = pending.pop_front().context("the smoother returned more solutions than samples")?;
-            fit(&s, &sol)?;
-        }
+        drain(stage, &mut pending)?;
+    }
+    if let Some(stage) = &mut stage {
+        stage.finish().with_context(|| format!("{}: smoothing the last samples", a.input.display()))?;
+        drain(stage, &mut pending)?;
     }
     Ok((positions, delay, used))
 }
