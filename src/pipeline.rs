@@ -7,7 +7,10 @@
 //!
 //! and the error statistics of each against the other and against truth.
 
-use abins_angular_rate::{ClosedFormSixRadial, FixedLagSmoother, LeastSquares, RateSolution, RateSolver, Recursive};
+use abins_angular_rate::{
+    ClockNuisanceSpec, ClosedFormSixRadial, FixedLagSmoother, LeastSquares, MaximumLikelihood, RateSolution,
+    RateSolver, Recursive,
+};
 use abins_attitude::{RateAlgorithm, RateSample};
 use abins_navigation::{EarthModel, ImuInput, NavState, StateDifference, Strapdown};
 use abins_sensor_model::ArrayGeometry;
@@ -26,10 +29,12 @@ pub enum SolverChoice {
     Lsq,
     /// Recursive estimator (EKF with ω_{k+1} = ω_k + ε_k Δt).
     Recursive,
+    /// Per-sample maximum likelihood (Gauss–Newton on the exact model).
+    Ml,
 }
 
 /// Tuning of the recursive estimator (its builder's defaults where `None`).
-#[derive(Debug, Clone, Copy, Default, clap::Args)]
+#[derive(Debug, Clone, Copy, Default, clap::Args, Serialize)]
 pub struct RecursiveTuning {
     /// Recursive solver: spectral density of the angular jerk driving ε, rad/s²/√s.
     #[arg(long)]
@@ -42,43 +47,69 @@ pub struct RecursiveTuning {
     pub iterations: Option<usize>,
 }
 
-/// Build the chosen solver for a geometry. `sigma_mps2` is the per-reading
-/// noise the solver assumes; `prior` anchors the sign of ω (SPEC §8).
+/// Build the chosen solver for a geometry. `sigmas_mps2` is the noise the
+/// solver assumes on each reading (geometry order; the closed form takes
+/// their mean); `prior` anchors the sign of ω (SPEC §8).
 pub fn build_solver(
     choice: SolverChoice,
     geometry: &ArrayGeometry,
-    sigma_mps2: f64,
+    sigmas_mps2: &[f64],
     prior: Option<Vector3<f64>>,
     tuning: &RecursiveTuning,
+    clock: Option<ClockNuisanceSpec>,
 ) -> anyhow::Result<Box<dyn RateSolver>> {
+    if clock.is_some() && choice == SolverChoice::ClosedForm {
+        anyhow::bail!("the chips' clock model needs an array of IMUs: not the closed form");
+    }
     Ok(match choice {
         SolverChoice::ClosedForm => {
-            let mut b = ClosedFormSixRadial::builder(geometry).reading_sigma(sigma_mps2);
+            let mean = sigmas_mps2.iter().sum::<f64>() / sigmas_mps2.len().max(1) as f64;
+            let mut b = ClosedFormSixRadial::builder(geometry).reading_sigma(mean);
             if let Some(w) = prior {
                 b = b.with_initial_rate(w);
             }
             Box::new(b.build().context("closed-form solver (needs the six radial accelerometers of SPEC §3)")?)
         }
         SolverChoice::Lsq => {
-            let mut b = LeastSquares::builder(geometry).reading_sigma(sigma_mps2);
+            let mut b = LeastSquares::builder(geometry).reading_sigmas(sigmas_mps2);
             if let Some(w) = prior {
                 b = b.with_initial_rate(w);
             }
+            if let Some(c) = clock {
+                b = b.clock_nuisance(c);
+            }
             Box::new(b.build().context("least-squares solver (needs 12 or more independent elements)")?)
         }
-        SolverChoice::Recursive => {
-            Box::new(recursive_builder(geometry, sigma_mps2, prior, tuning).build().context("recursive solver")?)
+        SolverChoice::Recursive => Box::new(
+            recursive_builder(geometry, sigmas_mps2, prior, tuning, clock).build().context("recursive solver")?,
+        ),
+        SolverChoice::Ml => {
+            let mut b = MaximumLikelihood::builder(geometry).reading_sigmas(sigmas_mps2);
+            if let Some(w) = prior {
+                b = b.with_initial_rate(w);
+            }
+            if let Some(c) = clock {
+                b = b.clock_nuisance(c);
+            }
+            if let Some(n) = tuning.iterations {
+                b = b.iterations(n);
+            }
+            Box::new(b.build().context("maximum-likelihood solver (needs 12 or more independent elements)")?)
         }
     })
 }
 
 fn recursive_builder(
     geometry: &ArrayGeometry,
-    sigma_mps2: f64,
+    sigmas_mps2: &[f64],
     prior: Option<Vector3<f64>>,
     tuning: &RecursiveTuning,
+    clock: Option<ClockNuisanceSpec>,
 ) -> abins_angular_rate::RecursiveBuilder {
-    let mut b = Recursive::builder(geometry).reading_sigma(sigma_mps2);
+    let mut b = Recursive::builder(geometry).reading_sigmas(sigmas_mps2);
+    if let Some(c) = clock {
+        b = b.clock_nuisance(c);
+    }
     if let Some(w) = prior {
         b = b.with_initial_rate(w);
     }
@@ -103,18 +134,20 @@ pub const DEFAULT_SMOOTH_LAG_SAMPLES: usize = 32;
 pub fn build_rate_stage(
     choice: SolverChoice,
     geometry: &ArrayGeometry,
-    sigma_mps2: f64,
+    sigmas_mps2: &[f64],
     prior: Option<Vector3<f64>>,
     tuning: &RecursiveTuning,
     smooth_lag: Option<usize>,
+    clock: Option<ClockNuisanceSpec>,
 ) -> anyhow::Result<RateStage> {
     match smooth_lag {
-        None => Ok(RateStage::direct(build_solver(choice, geometry, sigma_mps2, prior, tuning)?)),
+        None => Ok(RateStage::direct(build_solver(choice, geometry, sigmas_mps2, prior, tuning, clock)?)),
         Some(lag) => {
             if choice != SolverChoice::Recursive {
                 anyhow::bail!("--smooth smooths the recursive estimator: use it with --solver recursive");
             }
-            let filter = recursive_builder(geometry, sigma_mps2, prior, tuning).build().context("recursive solver")?;
+            let filter =
+                recursive_builder(geometry, sigmas_mps2, prior, tuning, clock).build().context("recursive solver")?;
             Ok(RateStage::Smoothed(Box::new(FixedLagSmoother::new(filter, lag).context("--smooth-lag")?)))
         }
     }
@@ -203,14 +236,25 @@ impl RateStage {
         RateStage::Direct { solver, ready: None }
     }
 
-    /// One sample in.
-    pub fn push(&mut self, readings: &[f64], dt_s: f64) -> Result<(), abins_angular_rate::SolverError> {
-        match self {
-            RateStage::Direct { solver, ready } => {
+    /// One sample in; `ages_s` are the chips' sample ages (SPEC §9) where
+    /// the clock model is on.
+    pub fn push(
+        &mut self,
+        readings: &[f64],
+        ages_s: Option<&[f64]>,
+        dt_s: f64,
+    ) -> Result<(), abins_angular_rate::SolverError> {
+        match (self, ages_s) {
+            (RateStage::Direct { solver, ready }, None) => {
                 *ready = Some(solver.step(readings, dt_s)?);
                 Ok(())
             }
-            RateStage::Smoothed(s) => s.push(readings, dt_s),
+            (RateStage::Direct { solver, ready }, Some(a)) => {
+                *ready = Some(solver.step_aged(readings, a, dt_s)?);
+                Ok(())
+            }
+            (RateStage::Smoothed(s), None) => s.push(readings, dt_s),
+            (RateStage::Smoothed(s), Some(a)) => s.push_aged(readings, a, dt_s),
         }
     }
 
@@ -286,9 +330,9 @@ impl Chains {
 
     /// One array sample into the rate stage: `readings` in geometry order
     /// (m/s²).
-    pub fn push(&mut self, time_s: f64, readings: &[f64]) -> anyhow::Result<()> {
+    pub fn push(&mut self, time_s: f64, readings: &[f64], ages_s: Option<&[f64]>) -> anyhow::Result<()> {
         let dt = self.last_time_s.map_or(self.nominal_dt_s, |t| time_s - t);
-        self.rate.push(readings, dt).with_context(|| format!("angular-rate solver at t = {time_s} s"))?;
+        self.rate.push(readings, ages_s, dt).with_context(|| format!("angular-rate solver at t = {time_s} s"))?;
         self.last_time_s = Some(time_s);
         self.pending_times_s.push_back(time_s);
         Ok(())
@@ -387,83 +431,125 @@ pub struct BandSummary {
     /// 90th percentile of the same.
     pub p90_rel_error: Option<f64>,
     /// Median of √trace(CRB_ω) / |ω_ref| (SPEC §7, at the reference rate,
-    /// with the solver's σ) over every [`CRB_STRIDE`]-th sample of the band;
-    /// `None` where the geometry does not observe (ω, ε, s), e.g. the six
-    /// radial accelerometers.
+    /// with the solver's σ, white noise) over every [`CRB_STRIDE`]-th sample
+    /// of the band; `None` where the geometry does not observe (ω, ε, s),
+    /// e.g. the six radial accelerometers.
     pub median_rel_sqrt_crb: Option<f64>,
+    /// The same under the clock model's noise (SPEC §9: the nuisance `v` at
+    /// each sample's ages projected out), where the clock model is on.
+    pub median_rel_sqrt_crb_clock: Option<f64>,
     /// Median scatter of the readings about the best rigid-body field (the
     /// 12-parameter fit of SPEC §2, `LeastSquares::residual_scale` × σ),
     /// m/s², over the same samples: the noise the data actually show.
     /// `None` without redundancy (12 or fewer independent elements).
     pub median_residual_sigma_mps2: Option<f64>,
+    /// The same scatter with the clock term fitted too (15 parameters),
+    /// where the clock model is on.
+    pub median_residual_sigma_clock_mps2: Option<f64>,
     /// Median of √trace(CRB_ω) / |ω_ref| with σ replaced by each sample's
     /// scatter about the rigid-body field: what an efficient per-sample
     /// estimator could do on these readings.
     pub median_rel_sqrt_crb_at_residual: Option<f64>,
+    /// The clock model's √CRB at the scatter left by the clock model.
+    pub median_rel_sqrt_crb_clock_at_residual: Option<f64>,
 }
 
 /// The CRB (a 9 × 9 inversion) is evaluated on every this-many samples of
 /// a band: its median changes slowly with ω, and replay must stay fast.
 pub const CRB_STRIDE: u64 = 8;
 
+/// Quantile histograms of one band.
+#[derive(Debug, Clone)]
+struct BandStats {
+    errors: LogHistogram,
+    crbs: LogHistogram,
+    crbs_clock: LogHistogram,
+    residual_sigmas: LogHistogram,
+    residual_sigmas_clock: LogHistogram,
+    crbs_at_residual: LogHistogram,
+    crbs_clock_at_residual: LogHistogram,
+}
+
 /// Per-band relative rate error against a reference rate (issue: real-array evaluation).
 pub struct RateBands {
     geometry: ArrayGeometry,
-    sigma_mps2: f64,
+    /// RMS of the per-element σ: the scatter's unit.
+    sigma_rms_mps2: f64,
     sigmas: Vec<f64>,
     /// The rigid-body fit, for the readings' scatter (where the geometry has
-    /// rank 12).
+    /// rank 12), with the clock nuisance where the array has chips.
     rigid_fit: Option<LeastSquares>,
-    errors: Vec<LogHistogram>,
-    crbs: Vec<LogHistogram>,
-    residual_sigmas: Vec<LogHistogram>,
-    crbs_at_residual: Vec<LogHistogram>,
+    bands: Vec<BandStats>,
     /// Whether the geometry observes (ω, ε, s) at all (checked once).
     crb_regular: bool,
 }
 
 impl RateBands {
-    /// For `geometry`, with the per-reading σ (m/s²) the CRB assumes.
-    pub fn new(geometry: &ArrayGeometry, sigma_mps2: f64) -> Self {
+    /// For `geometry`, with the per-reading σ (m/s², geometry order) the CRB assumes.
+    pub fn new(geometry: &ArrayGeometry, sigmas_mps2: &[f64]) -> Self {
         let n = RATE_BANDS_DPS.len();
-        let sigmas = vec![sigma_mps2; geometry.len()];
         // A generic rate: singular here means the geometry cannot observe ε or s.
         let generic = Vector3::new(3.0, -5.0, 7.0);
-        let crb_regular = abins_angular_rate::crb::crb_single_axis(geometry, &sigmas, &generic, &[]).is_ok();
+        let crb_regular = abins_angular_rate::crb::crb_single_axis(geometry, sigmas_mps2, &generic, &[]).is_ok();
+        let mut fit = LeastSquares::builder(geometry).reading_sigmas(sigmas_mps2);
+        if !geometry.triads().is_empty() {
+            fit = fit.clock_nuisance(ClockNuisanceSpec { sigma_v_mps3: None });
+        }
+        let h = LogHistogram::new();
+        let stats = BandStats {
+            errors: h.clone(),
+            crbs: h.clone(),
+            crbs_clock: h.clone(),
+            residual_sigmas: h.clone(),
+            residual_sigmas_clock: h.clone(),
+            crbs_at_residual: h.clone(),
+            crbs_clock_at_residual: h,
+        };
         RateBands {
             geometry: geometry.clone(),
-            sigma_mps2,
-            sigmas,
-            rigid_fit: LeastSquares::builder(geometry).reading_sigma(sigma_mps2).build().ok(),
-            errors: vec![LogHistogram::new(); n],
-            crbs: vec![LogHistogram::new(); n],
-            residual_sigmas: vec![LogHistogram::new(); n],
-            crbs_at_residual: vec![LogHistogram::new(); n],
+            sigma_rms_mps2: (sigmas_mps2.iter().map(|s| s * s).sum::<f64>() / sigmas_mps2.len().max(1) as f64).sqrt(),
+            sigmas: sigmas_mps2.to_vec(),
+            rigid_fit: fit.build().ok(),
+            bands: vec![stats; n],
             crb_regular,
         }
     }
 
-    /// Add one sample: the estimate and the reference rate, rad/s, and the
-    /// readings the estimate came from (m/s², geometry order).
-    pub fn add(&mut self, estimate: &Vector3<f64>, reference: &Vector3<f64>, readings: &[f64]) {
+    /// Add one sample: the estimate and the reference rate, rad/s, the
+    /// readings the estimate came from (m/s², geometry order) and the
+    /// chips' sample ages where the clock model is on.
+    pub fn add(&mut self, estimate: &Vector3<f64>, reference: &Vector3<f64>, readings: &[f64], ages: Option<&[f64]>) {
         let w = reference.norm();
         let dps = w.to_degrees();
         let Some(band) = RATE_BANDS_DPS.iter().position(|(lo, hi)| dps >= *lo && dps < *hi) else {
             return;
         };
-        self.errors[band].add((estimate - reference).norm() / w);
-        if !self.crb_regular || !(self.errors[band].total - 1).is_multiple_of(CRB_STRIDE) {
+        let b = &mut self.bands[band];
+        b.errors.add((estimate - reference).norm() / w);
+        if !self.crb_regular || !(b.errors.total - 1).is_multiple_of(CRB_STRIDE) {
             return;
         }
+        let rel_sqrt_trace =
+            |crb: &abins_angular_rate::crb::Matrix9| (crb[(0, 0)] + crb[(1, 1)] + crb[(2, 2)]).max(0.0).sqrt() / w;
         if let Ok(crb) = abins_angular_rate::crb::crb_single_axis(&self.geometry, &self.sigmas, reference, &[]) {
-            let tr = crb[(0, 0)] + crb[(1, 1)] + crb[(2, 2)];
-            let rel = tr.max(0.0).sqrt() / w;
-            self.crbs[band].add(rel);
+            let rel = rel_sqrt_trace(&crb);
+            b.crbs.add(rel);
             // The CRB scales with σ: at the readings' own scatter it is
             // `scale` times the one at the configured σ.
             if let Some(Ok(Some(scale))) = self.rigid_fit.as_ref().map(|f| f.residual_scale(readings)) {
-                self.residual_sigmas[band].add(scale * self.sigma_mps2);
-                self.crbs_at_residual[band].add(scale * rel);
+                b.residual_sigmas.add(scale * self.sigma_rms_mps2);
+                b.crbs_at_residual.add(scale * rel);
+            }
+        }
+        if let Some(ages) = ages
+            && let Ok(crb) =
+                abins_angular_rate::crb::crb_single_axis_aged(&self.geometry, &self.sigmas, reference, ages, None)
+        {
+            let rel = rel_sqrt_trace(&crb);
+            b.crbs_clock.add(rel);
+            if let Some(Ok(Some(scale))) = self.rigid_fit.as_ref().map(|f| f.residual_scale_aged(readings, ages)) {
+                b.residual_sigmas_clock.add(scale * self.sigma_rms_mps2);
+                b.crbs_clock_at_residual.add(scale * rel);
             }
         }
     }
@@ -473,14 +559,20 @@ impl RateBands {
         RATE_BANDS_DPS
             .iter()
             .enumerate()
-            .map(|(k, band)| BandSummary {
-                band_dps: *band,
-                samples: self.errors[k].total,
-                median_rel_error: self.errors[k].quantile(0.5),
-                p90_rel_error: self.errors[k].quantile(0.9),
-                median_rel_sqrt_crb: self.crbs[k].quantile(0.5),
-                median_residual_sigma_mps2: self.residual_sigmas[k].quantile(0.5),
-                median_rel_sqrt_crb_at_residual: self.crbs_at_residual[k].quantile(0.5),
+            .map(|(k, band)| {
+                let b = &self.bands[k];
+                BandSummary {
+                    band_dps: *band,
+                    samples: b.errors.total,
+                    median_rel_error: b.errors.quantile(0.5),
+                    p90_rel_error: b.errors.quantile(0.9),
+                    median_rel_sqrt_crb: b.crbs.quantile(0.5),
+                    median_rel_sqrt_crb_clock: b.crbs_clock.quantile(0.5),
+                    median_residual_sigma_mps2: b.residual_sigmas.quantile(0.5),
+                    median_residual_sigma_clock_mps2: b.residual_sigmas_clock.quantile(0.5),
+                    median_rel_sqrt_crb_at_residual: b.crbs_at_residual.quantile(0.5),
+                    median_rel_sqrt_crb_clock_at_residual: b.crbs_clock_at_residual.quantile(0.5),
+                }
             })
             .collect()
     }

@@ -245,7 +245,7 @@ fn regress_rest_is_reported_as_below_effective_use() {
 /// design (no truth in the log, no gap, no delay, no smoothing, an empty
 /// band).
 fn assert_all_finite(v: &serde_json::Value, at: &str) {
-    const OPTIONAL: [&str; 12] = [
+    const OPTIONAL: [&str; 20] = [
         "first_at_s",
         "smoother_lag_samples",
         "truth",
@@ -258,6 +258,16 @@ fn assert_all_finite(v: &serde_json::Value, at: &str) {
         "median_rel_sqrt_crb",
         "median_residual_sigma_mps2",
         "median_rel_sqrt_crb_at_residual",
+        // The clock model (SPEC §9): absent where the calibration has no clocks.
+        "clock",
+        "median_rel_sqrt_crb_clock",
+        "median_residual_sigma_clock_mps2",
+        "median_rel_sqrt_crb_clock_at_residual",
+        "median_explained",
+        // Estimator settings that do not apply to the solver used.
+        "angular_accel_noise",
+        "rate_noise",
+        "iterations",
     ];
     match v {
         serde_json::Value::Null => {
@@ -343,7 +353,7 @@ fn val_smoothing_uses_later_samples_and_keeps_every_sample() {
         let rows = csv_columns(&report.join("timeseries.csv"), &["time"]);
         (summary, rows.into_iter().map(|r| r[0]).collect::<Vec<f64>>())
     };
-    let (filtered, t_filtered) = run("filtered", &[]);
+    let (filtered, t_filtered) = run("filtered", &["--no-smooth"]);
     let (smoothed, t_smoothed) = run("smoothed", &["--smooth"]);
     let (_, t_lag1) = run("lag1", &["--smooth", "--smooth-lag", "1"]);
     assert_eq!(smoothed["smoother_lag_samples"].as_u64(), Some(32));
@@ -365,8 +375,11 @@ fn val_smoothing_uses_later_samples_and_keeps_every_sample() {
     eprintln!("median scatter {scatter:.5} m/s², 0.972 σ = {:.5} m/s²", 0.972 * sigma_true);
     assert!((scatter / (0.972 * sigma_true) - 1.0).abs() < 0.08, "scatter {scatter} m/s², σ {sigma_true} m/s²");
 
-    let o = abins(&["replay", s(&log), "--solver", "recursive", "--smooth-lag", "8", "--quiet"]);
-    assert!(!o.status.success() && stderr(&o).contains("--smooth"), "a lag without --smooth: {}", stderr(&o));
+    // Smoothing is the recursive estimator's default: a lag alone is fine.
+    let (default_lag8, _) = run("lag8", &["--smooth-lag", "8"]);
+    assert_eq!(default_lag8["smoother_lag_samples"].as_u64(), Some(8));
+    let o = abins(&["replay", s(&log), "--solver", "recursive", "--smooth-lag", "8", "--no-smooth", "--quiet"]);
+    assert!(!o.status.success() && stderr(&o).contains("--no-smooth"), "a lag without smoothing: {}", stderr(&o));
     let o = abins(&["replay", s(&log), "--solver", "lsq", "--smooth", "--quiet"]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("--smooth") && stderr(&o).contains("--solver recursive"), "{}", stderr(&o));

@@ -4,7 +4,7 @@
 //! accelerometers' delay behind the gyros → a calibration file for `abins
 //! replay --calibration`.
 
-use abins_replay::{ArrayLogReader, ArraySample, GeometryFile, ReaderOptions, save_calibration};
+use abins_replay::{ArrayLogReader, GeometryFile, ReaderOptions, save_calibration};
 use abins_sensor_model::{
     ArrayKinematics, Calibration, CalibrationConfig, PositionRefinement, StaticDetectorConfig, StaticPose,
     StaticPoseDetector, calibrate,
@@ -39,9 +39,10 @@ pub struct Args {
     /// delay from the dynamic part of the log.
     #[arg(long)]
     pub static_only: bool,
-    /// Dynamic part: reading noise σ the recursive solver assumes, m/s².
-    #[arg(long, default_value_t = 0.05, value_name = "MPS2")]
-    pub sigma: f64,
+    /// Dynamic part: reading noise σ the recursive solver assumes, m/s²
+    /// (default: tuned by maximum likelihood on the log).
+    #[arg(long, value_name = "MPS2")]
+    pub sigma: Option<f64>,
     #[command(flatten)]
     pub tuning: crate::pipeline::RecursiveTuning,
 }
@@ -117,19 +118,118 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             c.accel_bias_mps2[2]
         );
     }
+    if geometry.reference_gyro_topic().is_none() {
+        cal.clock = clock_pass(&a.input, &geometry, &cal)?;
+    }
+    let rest_sigma = rest_sigma(&poses);
+    println!("  readings' noise at rest: {rest_sigma:.4} m/s2 (RMS over the poses' per-axis scatter)");
     if !a.static_only {
-        dynamic_refinement(&a, &geometry, &mut cal)?;
+        dynamic_refinement(&a, &geometry, &mut cal, rest_sigma)?;
         // A refinement that went wrong (offsets beyond 5 cm, a delay beyond
         // 0.1 s) must not produce a file replay refuses: keep the static part.
         if let Err(e) = cal.validate() {
             println!("  dynamic refinement discarded ({e}); the file holds the static calibration");
             cal.accel_delay_s = None;
+            cal.estimator = None;
             cal.triads.iter_mut().for_each(|t| t.element_offsets_m = None);
         }
     }
     save_calibration(&a.out, &cal, a.input.file_name().and_then(|n| n.to_str()))?;
     eprintln!("wrote {}", a.out.display());
     Ok(())
+}
+
+/// The readings' white noise at rest: RMS of the poses' per-axis scatter.
+fn rest_sigma(poses: &[StaticPose]) -> f64 {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for p in poses {
+        for t in &p.triads {
+            sum += t.std_f_sensor_mps2.norm_squared();
+            n += 3;
+        }
+    }
+    if n == 0 { 0.03 } else { (sum / n as f64).sqrt() }
+}
+
+/// Nominal internal sample rate of the chips, Hz (the MPU-9150's with its
+/// low-pass filter on; the clock fit finds each chip's offset from it).
+const CHIP_NOMINAL_RATE_HZ: f64 = 1000.0;
+
+/// A clock fit describes real sample clocks when the ages explain a fair
+/// part of the gyros' disagreement and every chip's sawtooth has about the
+/// amplitude of its ages (gain near 1; the MIMU4444's are 0.8–1.0).
+fn clock_fit_plausible(f: &abins_sensor_model::ClockFit) -> bool {
+    f.disagreement_explained >= 0.2 && f.chips.iter().all(|c| (0.5..=1.5).contains(&c.gain))
+}
+
+/// The chips' sample clocks from their own gyros (SPEC §9,
+/// `abins_sensor_model::clock_fit`): one more pass over the log. `None`,
+/// with a message, when the log has too little fast rotation.
+fn clock_pass(
+    input: &std::path::Path,
+    geometry: &GeometryFile,
+    cal: &Calibration,
+) -> anyhow::Result<Option<abins_sensor_model::ClockCalibration>> {
+    let g = geometry.geometry();
+    let triads = g.triads();
+    let mut reader = ArrayLogReader::open(input, geometry, ReaderOptions::for_geometry(geometry))?;
+    let mut fit = abins_sensor_model::GyroClockFit::new(triads.len());
+    let mut gyros = vec![Vector3::zeros(); triads.len()];
+    let mut epoch = None;
+    while let Some(s) = reader.next_sample()? {
+        if s.imu_gyros_rad_s.len() != triads.len() {
+            continue;
+        }
+        let epoch_ns = *epoch.get_or_insert(s.stamp_ns);
+        for ((out, t), (w, c)) in gyros.iter_mut().zip(triads).zip(s.imu_gyros_rad_s.iter().zip(&cal.triads)) {
+            *out = t.imu.array_from_sensor * c.correct_gyro(w);
+        }
+        let t = (s.stamp_ns - epoch_ns) as f64 * 1e-9;
+        fit.push(t, &gyros, !s.gyro_saturated).with_context(|| format!("{}: t = {} s", input.display(), s.time_s))?;
+    }
+    let Some(epoch_ns) = epoch else { return Ok(None) };
+    match fit.solve(CHIP_NOMINAL_RATE_HZ) {
+        Ok(f) if !clock_fit_plausible(&f) => {
+            println!(
+                "  chips' sample clocks: no sawtooth in the gyros' disagreement (the best fit explains {:.0} %, gains \
+                 {:.2} to {:.2}): no clock model",
+                100.0 * f.disagreement_explained,
+                f.chips.iter().map(|c| c.gain).fold(f64::INFINITY, f64::min),
+                f.chips.iter().map(|c| c.gain).fold(f64::NEG_INFINITY, f64::max)
+            );
+            Ok(None)
+        }
+        Ok(f) => {
+            println!(
+                "  chips' sample clocks (from {} samples of their gyros, readout every {:.3} ms): the ages explain \
+                 {:.0} % of the gyros' disagreement",
+                f.samples,
+                f.readout_period_s * 1e3,
+                100.0 * f.disagreement_explained
+            );
+            println!("  triad  rate offset, %   phase, cycles   gain   explained");
+            for (i, c) in f.chips.iter().enumerate() {
+                println!(
+                    "  {:>5}  {:>+14.4}   {:>13.3}   {:>4.2}   {:>8.0} %",
+                    i + 1,
+                    100.0 * c.clock.frequency_offset,
+                    c.clock.phase_cycles,
+                    c.gain,
+                    100.0 * c.explained
+                );
+            }
+            Ok(Some(abins_sensor_model::ClockCalibration {
+                reference_epoch_s: epoch_ns as f64 * 1e-9,
+                readout_period_s: f.readout_period_s,
+                disagreement_explained: f.disagreement_explained,
+                chips: f.chips.iter().map(|c| c.clock).collect(),
+            }))
+        }
+        Err(e) => {
+            println!("  chips' sample clocks: not fitted ({e})");
+            Ok(None)
+        }
+    }
 }
 
 /// Replace each pose's gyro statistics by those of each IMU's own gyro
@@ -174,169 +274,558 @@ fn own_gyro_means(input: &std::path::Path, geometry: &GeometryFile, poses: &mut 
     Ok(())
 }
 
-/// Position updates of the dynamic refinement; each needs one run of the
-/// solver over the log, and one more run measures the result and fits the
-/// delay.
-const POSITION_UPDATES: usize = 3;
+/// Position updates of the dynamic refinement at most (each one more
+/// pass), and the relative gain on the training blocks an update must bring.
+const POSITION_UPDATES: usize = 5;
+const POSITION_MIN_GAIN: f64 = 0.005;
 /// Samples whose accelerometric rate is within this fraction of the gyros'
 /// refine the positions.
 const POSITION_GATE: f64 = 0.25;
+/// The dynamic part alternates training and held-out blocks of this
+/// length: the fits see the first, each step is judged on the second.
+const HOLDOUT_BLOCK_S: f64 = 10.0;
+/// Starting process noise of the maximum-likelihood tuning, rad/s²/√s.
+const START_ANGULAR_ACCEL_NOISE: f64 = 1000.0;
+/// Gauss–Newton iterations per sample of the calibrated estimator.
+const ESTIMATOR_ITERATIONS: usize = 20;
+
+/// Settings of one solver pass over the calibration log.
+#[derive(Clone)]
+struct PassSettings {
+    geometry: abins_sensor_model::ArrayGeometry,
+    sigma_mps2: f64,
+    /// Per-element factors on σ (geometry order); `None`: all alike.
+    sigma_scales: Option<Vec<f64>>,
+    angular_accel_noise: f64,
+    clock: bool,
+}
+
+/// One sample of a pass in the rate bands with its gyro unsaturated.
+#[derive(Clone)]
+struct PassSample {
+    train: bool,
+    omega: Vector3<f64>,
+    eps: Vector3<f64>,
+    f_o: Vector3<f64>,
+    gyro: Vector3<f64>,
+    /// Index of the sample in the log.
+    index: usize,
+}
+
+/// One sample of the calibration log, corrected by the static calibration.
+struct LogSample {
+    time_s: f64,
+    readings: Vec<f64>,
+    gyro_b: Option<Vector3<f64>>,
+    gyro_saturated: bool,
+    ages: Option<Vec<f64>>,
+}
+
+/// What the passes share: the calibration log in memory (corrected by the
+/// static calibration, with the chips' ages where the clocks were
+/// measured). A calibration log is minutes long; every pass re-reads it.
+struct PassInput {
+    samples: Vec<LogSample>,
+    lag_samples: usize,
+}
+
+impl PassInput {
+    fn load(
+        input: &std::path::Path,
+        geometry: &GeometryFile,
+        cal: &Calibration,
+        clock_track: Option<&(abins_sensor_model::ClockTrack, f64)>,
+        lag_samples: usize,
+    ) -> anyhow::Result<Self> {
+        let g = geometry.geometry();
+        let gyro_bias_b = cal.mean_gyro_bias_b(g);
+        let mut reader = ArrayLogReader::open(input, geometry, ReaderOptions::for_geometry(geometry))?;
+        let mut samples = Vec::new();
+        while let Some(mut s) = reader.next_sample()? {
+            cal.correct_readings(g, &mut s.readings_mps2)?;
+            let ages = clock_track.and_then(|(track, epoch)| {
+                let mut a = vec![0.0; g.triads().len()];
+                track.ages_at(s.time_s - epoch, &mut a).then_some(a)
+            });
+            samples.push(LogSample {
+                time_s: s.time_s,
+                readings: s.readings_mps2,
+                gyro_b: s.gyro_truth_b.map(|w| w - gyro_bias_b),
+                gyro_saturated: s.gyro_saturated,
+                ages,
+            });
+        }
+        Ok(PassInput { samples, lag_samples })
+    }
+
+    /// The recursive estimator's fixed-lag smoother over the log, as
+    /// `abins replay --smooth` runs it (gyros for the sign at the first
+    /// sample only).
+    fn run(&self, p: &PassSettings) -> anyhow::Result<Vec<PassSample>> {
+        use crate::pipeline::{RATE_BANDS_DPS, RateStage};
+        let Some(first) = self.samples.first() else { return Ok(Vec::new()) };
+        let sigmas: Vec<f64> = match &p.sigma_scales {
+            Some(f) => f.iter().map(|f| f * p.sigma_mps2).collect(),
+            None => vec![p.sigma_mps2; p.geometry.len()],
+        };
+        let mut b = abins_angular_rate::Recursive::builder(&p.geometry)
+            .reading_sigmas(&sigmas)
+            .angular_accel_noise(p.angular_accel_noise)
+            .iterations(ESTIMATOR_ITERATIONS);
+        if let Some(w) = first.gyro_b {
+            b = b.with_initial_rate(w);
+        }
+        if p.clock {
+            b = b.clock_nuisance(abins_angular_rate::ClockNuisanceSpec { sigma_v_mps3: None });
+        }
+        let filter = b.build().context("recursive solver")?;
+        let mut stage =
+            RateStage::Smoothed(Box::new(abins_angular_rate::FixedLagSmoother::new(filter, self.lag_samples)?));
+        let mut out = Vec::new();
+        let mut take = |index: usize, sol: abins_angular_rate::RateSolution| {
+            let s = &self.samples[index];
+            let Some(w_gyro) = s.gyro_b else { return };
+            let dps = w_gyro.norm().to_degrees();
+            if s.gyro_saturated || !RATE_BANDS_DPS.iter().any(|(lo, hi)| dps >= *lo && dps < *hi) {
+                return;
+            }
+            let Some(eps) = sol.epsilon_b else { return };
+            out.push(PassSample {
+                train: (((s.time_s - first.time_s) / HOLDOUT_BLOCK_S).floor() as i64) % 2 == 0,
+                omega: sol.omega_ib_b,
+                eps,
+                f_o: sol.f_o_b,
+                gyro: w_gyro,
+                index,
+            });
+        };
+        let mut last = None;
+        let mut released = 0;
+        for s in &self.samples {
+            let dt = last.map_or(1e-3, |t| s.time_s - t);
+            last = Some(s.time_s);
+            let ages = s.ages.as_deref().filter(|_| p.clock);
+            stage.push(&s.readings, ages, dt).with_context(|| format!("recursive solver at t = {} s", s.time_s))?;
+            while let Some(sol) = stage.pop() {
+                take(released, sol);
+                released += 1;
+            }
+        }
+        stage.finish().context("smoothing the last samples")?;
+        while let Some(sol) = stage.pop() {
+            take(released, sol);
+            released += 1;
+        }
+        Ok(out)
+    }
+}
+
+/// A pass's rate error on its held-out (or training) samples with the
+/// accelerometers' delay `delay_s` applied: per band of the report, the
+/// median of `|ω̂ − ω_gyro| / |ω_gyro|`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct BandErrors([Option<f64>; 3]);
+
+impl BandErrors {
+    fn of(samples: &[PassSample], train: bool, delay_s: f64) -> Self {
+        let mut per_band: [Vec<f64>; 3] = Default::default();
+        for s in samples.iter().filter(|s| s.train == train) {
+            let dps = s.gyro.norm().to_degrees();
+            if let Some(b) = crate::pipeline::RATE_BANDS_DPS.iter().position(|(lo, hi)| dps >= *lo && dps < *hi) {
+                let w = abins_angular_rate::delay::align_rate(&s.omega, &s.eps, delay_s);
+                per_band[b].push((w - s.gyro).norm() / s.gyro.norm());
+            }
+        }
+        BandErrors(per_band.map(|mut e| {
+            let mid = e.len() / 2;
+            (!e.is_empty()).then(|| *e.select_nth_unstable_by(mid, f64::total_cmp).1)
+        }))
+    }
+
+    /// The score every step is judged by: the mean of the bands' medians
+    /// (each band counts alike, as in the report); infinite without data.
+    fn score(&self) -> f64 {
+        let v: Vec<f64> = self.0.iter().flatten().copied().collect();
+        if v.is_empty() { f64::INFINITY } else { v.iter().sum::<f64>() / v.len() as f64 }
+    }
+
+    fn show(&self) -> String {
+        let b: Vec<String> = self.0.iter().map(|x| x.map_or("-".into(), |v| format!("{:.1}", 100.0 * v))).collect();
+        format!("{} % (mean {:.2} %)", b.join(" / "), 100.0 * self.score())
+    }
+}
+
+/// The delay fitted on the training samples.
+fn fit_delay(samples: &[PassSample]) -> Option<abins_angular_rate::delay::DelayEstimate> {
+    let mut fit = abins_angular_rate::delay::DelayFit::new();
+    for s in samples.iter().filter(|s| s.train) {
+        fit.add(&s.omega, &s.eps, &s.gyro);
+    }
+    fit.estimate()
+}
 
 /// The dynamic part of the calibration, on the log's samples in the rate
-/// bands of the report with the gyros unsaturated: the recursive solver's
-/// fixed-lag smoother runs over the calibrated readings as `abins replay
-/// --solver recursive --smooth` does (gyros used for the sign at the first
-/// sample only). Smoothed kinematics are the better regressors here, and
-/// the delay comes out the same as with the filter (1.42 against 1.39 ms
-/// on the MIMU4444 recordings). Each of the
-/// first [`POSITION_UPDATES`] runs refines the elements' positions from the
-/// solver's kinematics (`abins_sensor_model::refinement`); the last fits the
-/// accelerometers' delay behind the gyros (`abins_angular_rate::delay`).
-/// Writes both into `cal` and prints what each step gains on this log.
-/// Too little motion leaves `cal` static, with a message, not an error.
-fn dynamic_refinement(a: &Args, geometry: &GeometryFile, cal: &mut Calibration) -> anyhow::Result<()> {
+/// bands of the report with the gyros unsaturated, split into alternating
+/// training and held-out blocks of [`HOLDOUT_BLOCK_S`]. Each pass runs the
+/// recursive estimator's fixed-lag smoother over the calibrated readings as
+/// `abins replay --smooth` does. In turn: the clock model (where the clocks
+/// were measured), the estimator's σ and process noise by maximum
+/// likelihood over the training samples' innovations (unless given), the
+/// accelerometers' delay behind the gyros and up to
+/// [`POSITION_UPDATES`] updates of the elements' positions are fitted on
+/// the training blocks; each is kept only if it lowers the median rate
+/// error of the held-out blocks. Writes what it kept into `cal` and says
+/// what each step gave. Too little motion leaves `cal` static, with a
+/// message, not an error.
+fn dynamic_refinement(a: &Args, geometry: &GeometryFile, cal: &mut Calibration, rest_sigma: f64) -> anyhow::Result<()> {
     let g = geometry.geometry();
-    let mut refined = g.clone();
-    let mut updates = 0;
-    for run in 0..=POSITION_UPDATES {
-        let (positions, delay, used) = solver_pass(a, geometry, &refined, cal)?;
-        let Some(est) = delay.estimate() else {
-            println!("  dynamic refinement: not done ({} samples in the rate bands)", delay.len());
-            cal.accel_delay_s = None;
-            return Ok(());
-        };
-        let median_rel = |d: f64| {
-            let mut e: Vec<f64> = used
-                .iter()
-                .map(|(w, eps, wg)| (abins_angular_rate::delay::align_rate(w, eps, d) - wg).norm() / wg.norm())
-                .collect();
-            let mid = e.len() / 2;
-            *e.select_nth_unstable_by(mid, f64::total_cmp).1
-        };
-        let offsets = positions.solve(true);
-        println!(
-            "  run {run}: {} samples at 300-2000 deg/s ({} for the positions); median \
-             |w_accel - w_gyro|/|w_gyro| {:.1} %, {:.1} % with the delay {:.3} ± {:.3} ms",
-            est.samples,
-            positions.samples(),
-            100.0 * median_rel(0.0),
-            100.0 * median_rel(est.delay_s),
-            est.delay_s * 1e3,
-            est.std_s * 1e3
-        );
-        cal.accel_delay_s = Some(est.delay_s);
-        if run == POSITION_UPDATES {
-            break;
+    let lag_samples = crate::pipeline::DEFAULT_SMOOTH_LAG_SAMPLES;
+    let clock_track = match &cal.clock {
+        Some(c) => Some(track_clocks(&a.input, geometry, cal, c, rest_sigma)?),
+        None => None,
+    };
+    if let Some((t, _)) = &clock_track {
+        let st = t.stats();
+        if t.is_empty() {
+            println!("  clock phases from the accelerometers: no window with enough motion; no clock model");
         }
-        let offsets = match offsets {
+        println!(
+            "  clock phases from the accelerometers: {} windows fitted, the ages explain {:.0} % of the residual \
+             about the rigid-body field (median)",
+            st.fits,
+            100.0 * st.median_explained.unwrap_or(0.0)
+        );
+    }
+    let input = PassInput::load(&a.input, geometry, cal, clock_track.as_ref(), lag_samples)?;
+    let mut best = PassSettings {
+        geometry: g.clone(),
+        sigma_mps2: a.sigma.unwrap_or(rest_sigma),
+        sigma_scales: None,
+        angular_accel_noise: a.tuning.angular_accel_noise.unwrap_or(START_ANGULAR_ACCEL_NOISE),
+        clock: false,
+    };
+    let mut samples = input.run(&best)?;
+    let mut best_err = BandErrors::of(&samples, false, 0.0);
+    if samples.len() < 200 || !best_err.score().is_finite() {
+        println!("  dynamic refinement: not done ({} samples in the rate bands)", samples.len());
+        return Ok(());
+    }
+    println!(
+        "  dynamic part: {} samples at 300-2000 deg/s ({} training, {} held out in alternating {HOLDOUT_BLOCK_S} s \
+         blocks); median |w_accel - w_gyro|/|w_gyro| on the held-out blocks, per band:",
+        samples.len(),
+        samples.iter().filter(|s| s.train).count(),
+        samples.iter().filter(|s| !s.train).count()
+    );
+    println!("    {:<46} {}", "static calibration", best_err.show());
+    let mut kept = vec!["static"];
+    // A step is kept unless it makes the held-out blocks worse.
+    let judge = |what: String, e: &BandErrors, best: &BandErrors| {
+        let keep = e.score() <= best.score();
+        println!(
+            "    {what:<46} {} ({})",
+            e.show(),
+            if keep { "kept" } else { "worse on the held-out blocks: not kept" }
+        );
+        keep
+    };
+    if clock_track.as_ref().is_some_and(|(t, _)| !t.is_empty()) {
+        let trial = PassSettings { clock: true, ..best.clone() };
+        let s2 = input.run(&trial)?;
+        let e = BandErrors::of(&s2, false, 0.0);
+        if judge("+ the chips' clock model".into(), &e, &best_err) {
+            (best, samples, best_err) = (trial, s2, e);
+            kept.push("clock model");
+        }
+    }
+    // The accelerometers' delay behind the gyros.
+    let mut use_delay = false;
+    let mut delay = 0.0;
+    if let Some(d) = fit_delay(&samples) {
+        let e = BandErrors::of(&samples, false, d.delay_s);
+        if judge(format!("+ delay {:.3} ± {:.3} ms", d.delay_s * 1e3, d.std_s * 1e3), &e, &best_err) {
+            (delay, best_err, use_delay) = (d.delay_s, e, true);
+            kept.push("delay");
+        }
+    }
+    // Where each accelerometer's proof mass is: updates (each with the
+    // delay refitted) while the training blocks improve, then the whole
+    // step judged on the held-out blocks.
+    let mut refined = (best.clone(), samples.clone(), delay);
+    let mut train_err = BandErrors::of(&samples, true, delay).score();
+    let mut updates = 0;
+    for _ in 0..POSITION_UPDATES {
+        let (cur, cur_samples, cur_delay) = &refined;
+        let mut positions = PositionRefinement::new(&cur.geometry);
+        for s in cur_samples.iter().filter(|s| s.train) {
+            let w = abins_angular_rate::delay::align_rate(&s.omega, &s.eps, *cur_delay);
+            if (w - s.gyro).norm() >= POSITION_GATE * s.gyro.norm() {
+                continue;
+            }
+            let kin = ArrayKinematics { f_o_b: s.f_o, omega_ib_b: s.omega, epsilon_b: s.eps };
+            let logged = &input.samples[s.index];
+            let mut y = logged.readings.clone();
+            if let (Some(ages), true) = (&logged.ages, cur.clock) {
+                abins_sensor_model::remove_clock_term(&cur.geometry, ages, &kin, &mut y)?;
+            }
+            positions.add(&y, &kin)?;
+        }
+        let offsets = match positions.solve(true) {
             Ok(o) => o,
             Err(e) => {
-                println!("  element positions: not refined further ({e})");
+                println!("    element positions: not refined ({e})");
                 break;
             }
         };
-        println!("         reading residual before this update {:.3} m/s2 RMS", offsets.residual_rms_before_mps2);
-        let mut elements = refined.elements().to_vec();
+        let mut elements = cur.geometry.elements().to_vec();
         for (e, d) in elements.iter_mut().zip(&offsets.offsets_m) {
             e.position_m += d;
         }
-        refined = g.with_elements(elements)?;
-        updates += 1;
-    }
-    if updates == 0 {
-        return Ok(());
-    }
-    // Offsets from the nominal geometry, per triad in its sensor frame.
-    for (tc, triad) in cal.triads.iter_mut().zip(g.triads()) {
-        let to_sensor = triad.imu.array_from_sensor.transpose();
-        let mut rows = [[0.0; 3]; 3];
-        for (j, i) in triad.element_range().enumerate() {
-            rows[j] = (to_sensor * (refined.elements()[i].position_m - g.elements()[i].position_m)).into();
+        let trial = PassSettings { geometry: g.with_elements(elements)?, ..cur.clone() };
+        let s2 = input.run(&trial)?;
+        let d2 = if use_delay { fit_delay(&s2).map_or(*cur_delay, |d| d.delay_s) } else { 0.0 };
+        let e = BandErrors::of(&s2, true, d2).score();
+        if !(e < train_err * (1.0 - POSITION_MIN_GAIN)) {
+            break;
         }
-        tc.element_offsets_m = Some(rows);
+        (refined, train_err, updates) = ((trial, s2, d2), e, updates + 1);
     }
-    println!("  element offsets from the IMU position, sensor frame, mm (x, y, z accelerometer):");
-    for (t, tc) in cal.triads.iter().enumerate() {
-        let o = tc.element_offsets_m.expect("just set");
-        let mm = |r: [f64; 3]| format!("[{:+.2}, {:+.2}, {:+.2}]", r[0] * 1e3, r[1] * 1e3, r[2] * 1e3);
-        println!("  {:>5}  {}  {}  {}", t + 1, mm(o[0]), mm(o[1]), mm(o[2]));
+    if updates > 0 {
+        let e = BandErrors::of(&refined.1, false, refined.2);
+        let plural = if updates == 1 { "" } else { "s" };
+        if judge(format!("+ element positions ({updates} update{plural})"), &e, &best_err) {
+            (best, samples, delay) = refined;
+            best_err = e;
+            kept.push("element positions");
+        }
     }
+    // Each accelerometer's own noise in motion, relative to the others'.
+    if let Some(scales) = element_noise_scales(&best, &samples, &input)? {
+        let trial = PassSettings { sigma_scales: Some(scales), ..best.clone() };
+        let s2 = input.run(&trial)?;
+        let d2 = if use_delay { fit_delay(&s2).map_or(delay, |d| d.delay_s) } else { 0.0 };
+        let e = BandErrors::of(&s2, false, d2);
+        if judge("+ each accelerometer's own noise".into(), &e, &best_err) {
+            (best, samples, best_err, delay) = (trial, s2, e, d2);
+            kept.push("element noise");
+        }
+    }
+    // σ and the process noise, against the gyros on the training blocks.
+    if a.sigma.is_none() || a.tuning.angular_accel_noise.is_none() {
+        let (tuned, s2) =
+            tune_against_gyros(&input, &best, a.sigma.is_none(), a.tuning.angular_accel_noise.is_none(), use_delay)?;
+        if tuned.sigma_mps2 == best.sigma_mps2 && tuned.angular_accel_noise == best.angular_accel_noise {
+            println!(
+                "    sigma {:.3} m/s2, process noise {:.0} rad/s2/sqrt(s): no better setting on the training blocks",
+                best.sigma_mps2, best.angular_accel_noise
+            );
+        } else {
+            let d2 = if use_delay { fit_delay(&s2).map_or(delay, |d| d.delay_s) } else { 0.0 };
+            let e = BandErrors::of(&s2, false, d2);
+            let what = format!(
+                "+ sigma {:.3} m/s2, process noise {:.0} rad/s2/sqrt(s)",
+                tuned.sigma_mps2, tuned.angular_accel_noise
+            );
+            if judge(what, &e, &best_err) {
+                (best, samples, delay) = (tuned, s2, d2);
+                kept.push("tuned estimator");
+            }
+        }
+    }
+    println!("  kept: {}", kept.join(", "));
+    // Write what was kept.
+    cal.accel_delay_s = kept.contains(&"delay").then_some(delay);
+    if !kept.contains(&"clock model") {
+        cal.clock = None;
+    }
+    if kept.contains(&"element positions") {
+        for (tc, triad) in cal.triads.iter_mut().zip(g.triads()) {
+            let to_sensor = triad.imu.array_from_sensor.transpose();
+            let mut rows = [[0.0; 3]; 3];
+            for (j, i) in triad.element_range().enumerate() {
+                rows[j] = (to_sensor * (best.geometry.elements()[i].position_m - g.elements()[i].position_m)).into();
+            }
+            tc.element_offsets_m = Some(rows);
+        }
+        println!("  element offsets from the IMU position, sensor frame, mm (x, y, z accelerometer):");
+        for (t, tc) in cal.triads.iter().enumerate() {
+            let o = tc.element_offsets_m.expect("just set");
+            let mm = |r: [f64; 3]| format!("[{:+.2}, {:+.2}, {:+.2}]", r[0] * 1e3, r[1] * 1e3, r[2] * 1e3);
+            println!("  {:>5}  {}  {}  {}", t + 1, mm(o[0]), mm(o[1]), mm(o[2]));
+        }
+    }
+    if let Some(scales) = &best.sigma_scales {
+        for (tc, triad) in cal.triads.iter_mut().zip(g.triads()) {
+            let r = triad.element_range();
+            tc.reading_sigma_scale = Some([scales[r.start], scales[r.start + 1], scales[r.start + 2]]);
+        }
+        println!("  each accelerometer's noise in motion, relative (x, y, z):");
+        for (t, tc) in cal.triads.iter().enumerate() {
+            let f = tc.reading_sigma_scale.expect("just set");
+            println!("  {:>5}  [{:.2}, {:.2}, {:.2}]", t + 1, f[0], f[1], f[2]);
+        }
+    }
+    let dynamic_sigma = dynamic_scatter(&best, &samples, &input)?;
+    cal.estimator = Some(abins_sensor_model::EstimatorSettings {
+        rest_sigma_mps2: rest_sigma,
+        dynamic_sigma_mps2: dynamic_sigma,
+        reading_sigma_mps2: best.sigma_mps2,
+        angular_accel_noise: best.angular_accel_noise,
+        iterations: ESTIMATOR_ITERATIONS,
+        smooth_lag_samples: lag_samples,
+        clock_model: best.clock,
+    });
     Ok(())
 }
 
-/// One pass of the recursive estimator's fixed-lag smoother (the log is
-/// all there: each sample's (ω̂, ε̂, ŵ_O) also uses the later ones) over the
-/// log with `refined` positions: the position normal equations (on
-/// `refined`), the delay fit, and the (ω̂, ε̂, ω_gyro) triples of the
-/// samples used.
-type Triples = Vec<(Vector3<f64>, Vector3<f64>, Vector3<f64>)>;
-fn solver_pass(
-    a: &Args,
-    geometry: &GeometryFile,
-    refined: &abins_sensor_model::ArrayGeometry,
-    cal: &Calibration,
-) -> anyhow::Result<(PositionRefinement, abins_angular_rate::delay::DelayFit, Triples)> {
-    use crate::pipeline::{DEFAULT_SMOOTH_LAG_SAMPLES, RATE_BANDS_DPS, RateStage, SolverChoice, build_rate_stage};
-    let g = geometry.geometry();
-    let gyro_bias_b = cal.mean_gyro_bias_b(g);
-    let mut reader = ArrayLogReader::open(&a.input, geometry, ReaderOptions::for_geometry(geometry))?;
-    let mut positions = PositionRefinement::new(refined);
-    let mut delay = abins_angular_rate::delay::DelayFit::new();
-    let mut used = Vec::new();
-    let mut fit = |s: &ArraySample, sol: &abins_angular_rate::RateSolution| -> anyhow::Result<()> {
-        // A sample without its gyro reading steps the solver but fits nothing.
-        let Some(w_gyro) = s.gyro_truth_b.map(|w| w - gyro_bias_b) else { return Ok(()) };
-        let dps = w_gyro.norm().to_degrees();
-        let in_bands = RATE_BANDS_DPS.iter().any(|(lo, hi)| dps >= *lo && dps < *hi);
-        if let (true, false, Some(eps)) = (in_bands, s.gyro_saturated, sol.epsilon_b) {
-            delay.add(&sol.omega_ib_b, &eps, &w_gyro);
-            // Positions from the samples the solver got about right (the
-            // gyros say which): a flipped sign or a transient is an outlier
-            // that plain least squares would follow.
-            if (sol.omega_ib_b - w_gyro).norm() < POSITION_GATE * w_gyro.norm() {
-                let kin = ArrayKinematics { f_o_b: sol.f_o_b, omega_ib_b: sol.omega_ib_b, epsilon_b: eps };
-                positions.add(&s.readings_mps2, &kin)?;
+/// Each element's noise in motion relative to all elements' (geometric
+/// mean 1): the robust scale (1.4826 × median |r|) of its residuals about
+/// the best rigid-body field, with the clock term fitted where it is
+/// modelled, over the training samples. `None` without redundancy.
+fn element_noise_scales(
+    p: &PassSettings,
+    samples: &[PassSample],
+    input: &PassInput,
+) -> anyhow::Result<Option<Vec<f64>>> {
+    let n = p.geometry.len();
+    let mut b = abins_angular_rate::LeastSquares::builder(&p.geometry).reading_sigma(1.0);
+    if p.clock {
+        b = b.clock_nuisance(abins_angular_rate::ClockNuisanceSpec { sigma_v_mps3: None });
+    }
+    let lsq = b.build()?;
+    let mut per_element: Vec<Vec<f64>> = vec![Vec::new(); n];
+    let mut r = vec![0.0; n];
+    for s in samples.iter().filter(|s| s.train) {
+        let logged = &input.samples[s.index];
+        match (&logged.ages, p.clock) {
+            (Some(ages), true) => lsq.residuals_aged(&logged.readings, ages, &mut r)?,
+            _ => {
+                let x = lsq.solve_linear(&logged.readings)?;
+                for (i, (o, el)) in r.iter_mut().zip(p.geometry.elements()).enumerate() {
+                    let row = abins_sensor_model::design_row(el);
+                    *o = logged.readings[i] - row.iter().zip(x.iter()).map(|(h, v)| h * v).sum::<f64>();
+                }
             }
-            used.push((sol.omega_ib_b, eps, w_gyro));
         }
-        Ok(())
-    };
-    let mut pending = std::collections::VecDeque::new();
-    let mut drain = |stage: &mut RateStage, pending: &mut std::collections::VecDeque<ArraySample>| {
-        while let Some(sol) = stage.pop() {
-            let s = pending.pop_front().context("the smoother returned more solutions than samples")?;
-            fit(&s, &sol)?;
+        for (e, v) in per_element.iter_mut().zip(&r) {
+            e.push(v.abs());
         }
-        anyhow::Ok(())
+    }
+    if n <= 15 || per_element[0].len() < 100 {
+        return Ok(None);
+    }
+    let scales: Vec<f64> = per_element
+        .into_iter()
+        .map(|mut e| {
+            let mid = e.len() / 2;
+            1.4826 * *e.select_nth_unstable_by(mid, f64::total_cmp).1
+        })
+        .collect();
+    if scales.iter().any(|s| !(*s > 0.0)) {
+        return Ok(None);
+    }
+    let geo_mean = (scales.iter().map(|s| s.ln()).sum::<f64>() / n as f64).exp();
+    Ok(Some(scales.iter().map(|s| s / geo_mean).collect()))
+}
+
+/// Median scatter of the fast samples' readings about the best rigid-body
+/// field (with the clock term fitted where it is modelled), m/s².
+fn dynamic_scatter(p: &PassSettings, samples: &[PassSample], input: &PassInput) -> anyhow::Result<f64> {
+    let mut b = abins_angular_rate::LeastSquares::builder(&p.geometry).reading_sigma(1.0);
+    if p.clock {
+        b = b.clock_nuisance(abins_angular_rate::ClockNuisanceSpec { sigma_v_mps3: None });
+    }
+    let lsq = b.build()?;
+    let mut v = Vec::with_capacity(samples.len());
+    for s in samples {
+        let logged = &input.samples[s.index];
+        let r = match (&logged.ages, p.clock) {
+            (Some(ages), true) => lsq.residual_scale_aged(&logged.readings, ages)?,
+            _ => lsq.residual_scale(&logged.readings)?,
+        };
+        v.extend(r);
+    }
+    let mid = v.len() / 2;
+    Ok(if v.is_empty() { p.sigma_mps2 } else { *v.select_nth_unstable_by(mid, f64::total_cmp).1 })
+}
+
+/// Minimise the training blocks' median rate error against the gyros over
+/// σ and the process noise (whichever are free; with the delay refitted on
+/// the training blocks where it is used), by coordinate search in factors
+/// of √2. Only the ratio of the two matters much (it sets the filter's
+/// bandwidth); σ also sets how the first samples are weighted.
+fn tune_against_gyros(
+    input: &PassInput,
+    start: &PassSettings,
+    tune_sigma: bool,
+    tune_q: bool,
+    use_delay: bool,
+) -> anyhow::Result<(PassSettings, Vec<PassSample>)> {
+    let train_error = |samples: &[PassSample]| {
+        let d = if use_delay { fit_delay(samples).map_or(0.0, |d| d.delay_s) } else { 0.0 };
+        BandErrors::of(samples, true, d).score()
     };
-    let (mut stage, mut last) = (None, None);
+    let mut best = start.clone();
+    let mut best_samples = input.run(&best)?;
+    let mut best_err = train_error(&best_samples);
+    let factor = std::f64::consts::SQRT_2;
+    for _round in 0..3 {
+        let mut improved = false;
+        for axis in [1, 0] {
+            if (axis == 0 && !tune_sigma) || (axis == 1 && !tune_q) {
+                continue;
+            }
+            for dir in [factor, 1.0 / factor] {
+                for _ in 0..8 {
+                    let mut trial = best.clone();
+                    if axis == 0 {
+                        trial.sigma_mps2 *= dir;
+                    } else {
+                        trial.angular_accel_noise *= dir;
+                    }
+                    let s = input.run(&trial)?;
+                    let e = train_error(&s);
+                    if e < best_err {
+                        (best, best_samples, best_err, improved) = (trial, s, e, true);
+                    } else {
+                        break;
+                    }
+                }
+            }
+        }
+        if !improved {
+            break;
+        }
+    }
+    Ok((best, best_samples))
+}
+
+/// The chips' clock phases over the calibration log from its
+/// accelerometers (the same tracking replay does), and the epoch its times
+/// refer to.
+fn track_clocks(
+    input: &std::path::Path,
+    geometry: &GeometryFile,
+    cal: &Calibration,
+    clock: &abins_sensor_model::ClockCalibration,
+    rest_sigma: f64,
+) -> anyhow::Result<(abins_sensor_model::ClockTrack, f64)> {
+    let g = geometry.geometry();
+    let positions: Vec<Vector3<f64>> = g.triads().iter().map(|t| t.imu.position_m).collect();
+    let rates: Vec<f64> = clock.chips.iter().map(|c| c.rate_hz()).collect();
+    let config = abins_sensor_model::ClockTrackerConfig {
+        noise_sigma_mps2: rest_sigma,
+        ..abins_sensor_model::ClockTrackerConfig::default()
+    };
+    let mut tracker = abins_sensor_model::ClockTracker::try_new(&positions, &rates, config)?;
+    let mut reader = ArrayLogReader::open(input, geometry, ReaderOptions::for_geometry(geometry))?;
+    let mut f = vec![Vector3::zeros(); positions.len()];
+    let mut epoch = None;
     while let Some(mut s) = reader.next_sample()? {
         cal.correct_readings(g, &mut s.readings_mps2)?;
-        let stage = match &mut stage {
-            Some(st) => st,
-            // The sign is anchored by the first sample's gyro, as in replay.
-            None => stage.insert(build_rate_stage(
-                SolverChoice::Recursive,
-                refined,
-                a.sigma,
-                s.gyro_truth_b.map(|w| w - gyro_bias_b),
-                &a.tuning,
-                Some(DEFAULT_SMOOTH_LAG_SAMPLES),
-            )?),
-        };
-        // The same first interval as replay (`Chains`), which only matters
-        // for the filter's first prediction.
-        let dt = last.map_or(1e-3, |t| s.time_s - t);
-        last = Some(s.time_s);
-        stage
-            .push(&s.readings_mps2, dt)
-            .with_context(|| format!("{}: recursive solver at t = {} s", a.input.display(), s.time_s))?;
-        pending.push_back(s);
-        drain(stage, &mut pending)?;
+        let e = *epoch.get_or_insert(s.time_s);
+        g.triad_vectors(&s.readings_mps2, &mut f)?;
+        tracker.push(s.time_s - e, &f)?;
     }
-    if let Some(stage) = &mut stage {
-        stage.finish().with_context(|| format!("{}: smoothing the last samples", a.input.display()))?;
-        drain(stage, &mut pending)?;
-    }
-    Ok((positions, delay, used))
+    Ok((tracker.finish(), epoch.unwrap_or(0.0)))
 }

@@ -100,7 +100,7 @@ fn accelerometric(out_dir: &Path) -> anyhow::Result<()> {
             input: log.clone(),
             geometry: None,
             solver: None,
-            sigma,
+            sigma: Some(sigma),
             tuning: Default::default(),
             init: Default::default(),
             earth: Default::default(),
@@ -110,7 +110,10 @@ fn accelerometric(out_dir: &Path) -> anyhow::Result<()> {
             calibration: None,
             max_gap: 60.0,
             smooth: false,
-            smooth_lag: crate::pipeline::DEFAULT_SMOOTH_LAG_SAMPLES,
+            no_smooth: false,
+            smooth_lag: None,
+            no_clock_model: false,
+            clock_tracking: replay::ClockTracking::Batch,
             quiet: true,
         };
         let summary = replay::replay(&args)?;

@@ -29,12 +29,14 @@ pub struct Args {
     #[arg(long, value_name = "FILE")]
     pub geometry: Option<PathBuf>,
     /// Angular-rate solver (default: closed form for the six radial
-    /// accelerometers, least squares otherwise).
+    /// accelerometers, the recursive estimator smoothed for arrays of IMUs,
+    /// least squares otherwise).
     #[arg(long, value_enum)]
     pub solver: Option<SolverChoice>,
-    /// Reading noise σ the solver assumes, m/s².
-    #[arg(long, default_value_t = 0.01, value_name = "MPS2")]
-    pub sigma: f64,
+    /// Reading noise σ the solver assumes, m/s² (default: the calibration
+    /// file's, else 0.01).
+    #[arg(long, value_name = "MPS2")]
+    pub sigma: Option<f64>,
     #[command(flatten)]
     pub tuning: crate::pipeline::RecursiveTuning,
     #[command(flatten)]
@@ -60,16 +62,210 @@ pub struct Args {
     #[arg(long, value_name = "SECONDS", default_value_t = 60.0)]
     pub max_gap: f64,
     /// Smooth the recursive estimator (fixed-lag RTS): for replay, where the
-    /// whole log is there, each ω also uses the samples after it. Needs
-    /// `--solver recursive`.
-    #[arg(long)]
+    /// whole log is there, each ω also uses the samples after it. The
+    /// default with the recursive estimator; needs `--solver recursive`.
+    #[arg(long, conflicts_with = "no_smooth")]
     pub smooth: bool,
-    /// With `--smooth`: how many later samples each ω uses.
-    #[arg(long, value_name = "SAMPLES", requires = "smooth", default_value_t = crate::pipeline::DEFAULT_SMOOTH_LAG_SAMPLES)]
-    pub smooth_lag: usize,
+    /// The recursive estimator's forward filter only, as for streaming data.
+    #[arg(long)]
+    pub no_smooth: bool,
+    /// Smoothing: how many later samples each ω uses (default: the
+    /// calibration file's, else 32).
+    #[arg(long, value_name = "SAMPLES", conflicts_with = "no_smooth")]
+    pub smooth_lag: Option<usize>,
+    /// Do not model the chips' sample clocks even where the calibration
+    /// file has them (SPEC §9).
+    #[arg(long)]
+    pub no_clock_model: bool,
+    /// How the chips' clock phases are found from the accelerometers:
+    /// `batch` (a first pass over the log, phases smoothed over it) or
+    /// `online` (causal, as for streaming data).
+    #[arg(long, value_enum, default_value_t = ClockTracking::Batch)]
+    pub clock_tracking: ClockTracking,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// Where the chips' clock phases come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ClockTracking {
+    /// A first pass over the log; the phases smoothed over all of it.
+    Batch,
+    /// Causal tracking alongside the solver.
+    Online,
+}
+
+/// The estimator a run used and where its settings came from
+/// (`summary.json`).
+#[derive(Debug, Clone, Serialize)]
+pub struct EstimatorUsed {
+    solver: SolverChoice,
+    reading_sigma_mps2: f64,
+    /// Per element (geometry order): the common σ scaled by the calibration
+    /// file's per-element noise, where it has one.
+    reading_sigmas_mps2: Vec<f64>,
+    /// Recursive estimator: its process noise and iterations (the
+    /// builder's defaults where `None`).
+    angular_accel_noise: Option<f64>,
+    rate_noise: Option<f64>,
+    iterations: Option<usize>,
+    /// The fixed-lag smoother's lag, samples; `None`: no smoothing.
+    smoother_lag_samples: Option<usize>,
+    /// Whether the chips' clock term is modelled (SPEC §9).
+    clock_model: bool,
+    /// The calibration file held estimator settings, used where no flag
+    /// overrode them.
+    from_calibration: bool,
+    /// The settings given as flags.
+    flags: Vec<&'static str>,
+    #[serde(skip)]
+    tuning: crate::pipeline::RecursiveTuning,
+}
+
+impl EstimatorUsed {
+    /// Flags first, then the calibration file's settings, then defaults.
+    fn resolve(
+        a: &Args,
+        geometry: &abins_sensor_model::ArrayGeometry,
+        calibration: Option<&abins_sensor_model::Calibration>,
+    ) -> anyhow::Result<Self> {
+        let from_file = calibration.and_then(|c| c.estimator);
+        let solver = a.solver.unwrap_or_else(|| {
+            if abins_angular_rate::ClosedFormSixRadial::builder(geometry).build().is_ok() {
+                SolverChoice::ClosedForm
+            } else if !geometry.triads().is_empty() {
+                SolverChoice::Recursive
+            } else {
+                SolverChoice::Lsq
+            }
+        });
+        if (a.smooth || a.smooth_lag.is_some()) && solver != SolverChoice::Recursive {
+            bail!("--smooth and --smooth-lag smooth the recursive estimator: use them with --solver recursive");
+        }
+        let smooth = solver == SolverChoice::Recursive && !a.no_smooth;
+        let recursive = solver == SolverChoice::Recursive;
+        let mut tuning = a.tuning;
+        if let Some(e) = &from_file {
+            tuning.angular_accel_noise = tuning.angular_accel_noise.or(Some(e.angular_accel_noise));
+            tuning.iterations = tuning.iterations.or(Some(e.iterations));
+        }
+        let mut flags = Vec::new();
+        for (given, name) in [
+            (a.solver.is_some(), "--solver"),
+            (a.sigma.is_some(), "--sigma"),
+            (a.tuning.angular_accel_noise.is_some(), "--angular-accel-noise"),
+            (a.tuning.rate_noise.is_some(), "--rate-noise"),
+            (a.tuning.iterations.is_some(), "--iterations"),
+            (a.smooth, "--smooth"),
+            (a.no_smooth, "--no-smooth"),
+            (a.smooth_lag.is_some(), "--smooth-lag"),
+            (a.no_clock_model, "--no-clock-model"),
+        ] {
+            if given {
+                flags.push(name);
+            }
+        }
+        let clock_model = !a.no_clock_model
+            && solver != SolverChoice::ClosedForm
+            && calibration.is_some_and(|c| c.clock.is_some())
+            && from_file.is_none_or(|e| e.clock_model);
+        let reading_sigma_mps2 = a.sigma.or(from_file.map(|e| e.reading_sigma_mps2)).unwrap_or(DEFAULT_SIGMA_MPS2);
+        Ok(EstimatorUsed {
+            solver,
+            reading_sigma_mps2,
+            reading_sigmas_mps2: match calibration {
+                Some(c) => c.reading_sigmas(geometry, reading_sigma_mps2),
+                None => vec![reading_sigma_mps2; geometry.len()],
+            },
+            angular_accel_noise: tuning.angular_accel_noise.filter(|_| recursive),
+            rate_noise: tuning.rate_noise.filter(|_| recursive),
+            iterations: tuning.iterations.filter(|_| recursive || solver == SolverChoice::Ml),
+            smoother_lag_samples: smooth.then(|| {
+                a.smooth_lag
+                    .or(from_file.map(|e| e.smooth_lag_samples))
+                    .unwrap_or(crate::pipeline::DEFAULT_SMOOTH_LAG_SAMPLES)
+            }),
+            clock_model,
+            from_calibration: from_file.is_some(),
+            flags,
+            tuning,
+        })
+    }
+}
+
+/// σ the solvers assume without a calibration file or `--sigma`, m/s².
+const DEFAULT_SIGMA_MPS2: f64 = 0.01;
+
+/// What the clock model did (`summary.json`).
+#[derive(Debug, Serialize)]
+pub struct ClockSummary {
+    tracking: ClockTracking,
+    /// Windows whose phases were fitted and used.
+    fits: usize,
+    /// Global searches that (re)started the tracking.
+    acquisitions: usize,
+    /// Windows whose best fit explained too little to be used.
+    rejected: usize,
+    /// Median fraction of the residual energy about the rigid-body field
+    /// that the tracked ages explain (windows used).
+    median_explained: Option<f64>,
+    /// Samples solved with the clock term (the others before acquisition).
+    samples_with_ages: u64,
+}
+
+/// The chips' sample ages for each sample, from the accelerometers: a
+/// stage before the rate stage that holds samples back until the tracker
+/// has seen `lag_s` beyond them (offline), or none (online).
+struct ClockStage {
+    tracker: abins_sensor_model::ClockTracker,
+    epoch_s: f64,
+    lag_s: f64,
+    /// Samples held, with their ages where known at push time (online).
+    held: VecDeque<(Sample, Option<Vec<f64>>)>,
+    triad_f: Vec<Vector3<f64>>,
+    newest_s: f64,
+    finished: bool,
+}
+
+impl ClockStage {
+    fn push(&mut self, geometry: &abins_sensor_model::ArrayGeometry, s: Sample) -> anyhow::Result<()> {
+        let t = s.time_s - self.epoch_s;
+        let mut causal = None;
+        if self.lag_s == 0.0 {
+            // Online: ages for this sample from the samples before it only.
+            let mut ages = vec![0.0; self.tracker.chips()];
+            causal = self.tracker.ages_now(t, &mut ages).then_some(ages);
+        }
+        geometry.triad_vectors(&s.readings, &mut self.triad_f)?;
+        self.tracker
+            .push(t, &self.triad_f)
+            .with_context(|| format!("tracking the chips' clocks at t = {} s", s.time_s))?;
+        self.newest_s = s.time_s;
+        self.held.push_back((s, causal));
+        Ok(())
+    }
+
+    /// The oldest held sample and its ages, once the tracker has seen far
+    /// enough beyond it (everything after [`Self::finish`]).
+    fn pop(&mut self) -> Option<(Sample, Option<Vec<f64>>)> {
+        let (s, _) = self.held.front()?;
+        if !self.finished && s.time_s > self.newest_s - self.lag_s {
+            return None;
+        }
+        let (s, causal) = self.held.pop_front()?;
+        if self.lag_s == 0.0 {
+            return Some((s, causal));
+        }
+        let mut ages = vec![0.0; self.tracker.chips()];
+        let known = self.tracker.smoothed_ages_at(s.time_s - self.epoch_s, &mut ages);
+        Some((s, known.then_some(ages)))
+    }
+
+    fn finish(&mut self) {
+        self.finished = true;
+    }
 }
 
 /// `summary.json`.
@@ -82,6 +278,10 @@ pub struct Summary {
     accel_delay_s: Option<f64>,
     /// Lag of the fixed-lag smoother (`--smooth`), samples; absent: filter only.
     smoother_lag_samples: Option<usize>,
+    /// The estimator and where its settings came from.
+    estimator: EstimatorUsed,
+    /// The chips' clock model (SPEC §9), where it was on.
+    clock: Option<ClockSummary>,
     elements: usize,
     samples_read: u64,
     samples_used: u64,
@@ -161,6 +361,8 @@ pub struct Gaps {
 #[derive(Default)]
 struct Sample {
     time_s: f64,
+    /// The chips' sample ages, where the clock model gave them.
+    ages: Option<Vec<f64>>,
     readings: Vec<f64>,
     gyro_b: Option<Vector3<f64>>,
     gyro_saturated: bool,
@@ -209,6 +411,7 @@ impl Input {
                 Some(row) => {
                     *s = Sample {
                         time_s: row.time_s,
+                        ages: None,
                         readings: row.readings_mps2,
                         gyro_b: row.gyro_b,
                         gyro_saturated: false,
@@ -318,23 +521,20 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         (None, false) => bail!("{}: a CSV log needs --geometry FILE", a.input.display()),
     };
     let truth = if is_mcap { embedded_truth(&a.input)? } else { None };
-    let mut input = if is_mcap {
-        Input::Mcap(ArrayLogReader::open(&a.input, &geometry, ReaderOptions::for_geometry(&geometry))?)
-    } else {
-        Input::Csv(CsvArrayReader::open(&a.input, geometry.geometry().len())?)
-    };
-    let solver_choice = a.solver.unwrap_or_else(|| {
-        if abins_angular_rate::ClosedFormSixRadial::builder(geometry.geometry()).build().is_ok() {
-            SolverChoice::ClosedForm
+    let open_input = || -> anyhow::Result<Input> {
+        Ok(if is_mcap {
+            Input::Mcap(ArrayLogReader::open(&a.input, &geometry, ReaderOptions::for_geometry(&geometry))?)
         } else {
-            SolverChoice::Lsq
-        }
-    });
-
+            Input::Csv(CsvArrayReader::open(&a.input, geometry.geometry().len())?)
+        })
+    };
+    let mut input = open_input()?;
     let calibration = match &a.calibration {
         Some(p) => Some(Calibrator::load(p, &geometry)?),
         None => None,
     };
+    let estimator = EstimatorUsed::resolve(a, geometry.geometry(), calibration.as_ref().map(|c| &c.calibration))?;
+    let solver_choice = estimator.solver;
     let correct = |s: &mut Sample| -> anyhow::Result<()> {
         if let Some(c) = &calibration {
             c.apply(s).with_context(|| format!("applying the calibration at t = {} s", s.time_s))?;
@@ -355,8 +555,44 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         Some(c) => c.calibration.refined_geometry(geometry.geometry())?,
         None => geometry.geometry().clone(),
     };
-    let rate_stage =
-        build_rate_stage(solver_choice, &solver_geometry, a.sigma, prior, &a.tuning, a.smooth.then_some(a.smooth_lag))?;
+    // The chips' clock model, where the calibration measured the clocks.
+    let clocks = calibration.as_ref().and_then(|c| c.calibration.clock.as_ref()).filter(|_| estimator.clock_model);
+    let clock_spec = clocks.map(|_| abins_angular_rate::ClockNuisanceSpec { sigma_v_mps3: None });
+    let mut clock_stage = match clocks {
+        None => None,
+        Some(c) => {
+            let positions: Vec<Vector3<f64>> = solver_geometry.triads().iter().map(|t| t.imu.position_m).collect();
+            let rates: Vec<f64> = c.chips.iter().map(|k| k.rate_hz()).collect();
+            let mut config = abins_sensor_model::ClockTrackerConfig::default();
+            if let Some(e) = calibration.as_ref().and_then(|c| c.calibration.estimator) {
+                config.noise_sigma_mps2 = e.rest_sigma_mps2;
+            }
+            let lag_s = match a.clock_tracking {
+                ClockTracking::Online => 0.0,
+                ClockTracking::Batch => config.smoothing_lag_s,
+            };
+            let tracker = abins_sensor_model::ClockTracker::try_new(&positions, &rates, config)
+                .context("the chips' clock tracker")?;
+            Some(ClockStage {
+                tracker,
+                epoch_s: first.time_s,
+                lag_s,
+                held: VecDeque::new(),
+                triad_f: vec![Vector3::zeros(); positions.len()],
+                newest_s: first.time_s,
+                finished: false,
+            })
+        }
+    };
+    let rate_stage = build_rate_stage(
+        solver_choice,
+        &solver_geometry,
+        &estimator.reading_sigmas_mps2,
+        prior,
+        &estimator.tuning,
+        estimator.smoother_lag_samples,
+        clock_spec,
+    )?;
     // The calibration's accelerometer delay, applied where the solver gives ε.
     let accel_delay_s = calibration
         .as_ref()
@@ -393,10 +629,10 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
 
     let (mut accel_vs_gyro, mut accel_vs_truth, mut gyro_vs_truth) =
         (ChainErrors::default(), ChainErrors::default(), ChainErrors::default());
-    let (mut samples_read, mut gyro_saturated_samples) = (0u64, 0u64);
+    let (mut samples_read, mut gyro_saturated_samples, mut samples_with_ages) = (0u64, 0u64, 0u64);
     let mut gaps = Gaps::default();
     let mut degraded = Degraded::default();
-    let mut bands = crate::pipeline::RateBands::new(&solver_geometry, a.sigma);
+    let mut bands = crate::pipeline::RateBands::new(&solver_geometry, &estimator.reading_sigmas_mps2);
     let mut shortest_dt = f64::INFINITY;
     let first_time_s = first.time_s;
     let mut last_time_s = first.time_s;
@@ -417,7 +653,7 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         }
         let gyro_rate = s.gyro_b.filter(|_| !s.gyro_saturated);
         if let Some(wg) = &gyro_rate {
-            bands.add(&w, wg, &s.readings);
+            bands.add(&w, wg, &s.readings, s.ages.as_deref());
         }
         if let Some(g) = &step.gyro {
             accel_vs_gyro.add(gyro_rate.map(|wg| (w - wg).norm()), &step.accel.difference(g));
@@ -492,16 +728,41 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         if samples_read > 1 {
             correct(&mut s)?;
         }
-        chains.push(s.time_s, &s.readings)?;
         last_time_s = s.time_s;
-        pending.push_back(s);
-        consume_ready(&mut chains, &mut pending, &mut spare, &mut consume)?;
+        match &mut clock_stage {
+            None => {
+                chains.push(s.time_s, &s.readings, None)?;
+                pending.push_back(s);
+                consume_ready(&mut chains, &mut pending, &mut spare, &mut consume)?;
+            }
+            Some(c) => {
+                c.push(&solver_geometry, s)?;
+                // A direct solver holds one solution: consume after each push.
+                while let Some((mut s, ages)) = c.pop() {
+                    samples_with_ages += u64::from(ages.is_some());
+                    chains.push(s.time_s, &s.readings, ages.as_deref())?;
+                    s.ages = ages;
+                    pending.push_back(s);
+                    consume_ready(&mut chains, &mut pending, &mut spare, &mut consume)?;
+                }
+            }
+        }
         if samples_read % PROGRESS_EVERY == 0 {
             progress.set_position(samples_read);
         }
         s = spare.pop().unwrap_or_default();
         if !input.next_into(&mut s, &mut reader_buf)? {
             break;
+        }
+    }
+    if let Some(c) = &mut clock_stage {
+        c.finish();
+        while let Some((mut s, ages)) = c.pop() {
+            samples_with_ages += u64::from(ages.is_some());
+            chains.push(s.time_s, &s.readings, ages.as_deref())?;
+            s.ages = ages;
+            pending.push_back(s);
+            consume_ready(&mut chains, &mut pending, &mut spare, &mut consume)?;
         }
     }
     chains.finish()?;
@@ -516,7 +777,19 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         input: a.input.clone(),
         solver: solver_choice,
         accel_delay_s,
-        smoother_lag_samples: a.smooth.then_some(a.smooth_lag),
+        smoother_lag_samples: estimator.smoother_lag_samples,
+        estimator: estimator.clone(),
+        clock: clock_stage.as_ref().map(|c| {
+            let st = c.tracker.stats();
+            ClockSummary {
+                tracking: a.clock_tracking,
+                fits: st.fits,
+                acquisitions: st.acquisitions,
+                rejected: st.rejected,
+                median_explained: st.median_explained,
+                samples_with_ages,
+            }
+        }),
         elements: geometry.geometry().len(),
         samples_read,
         samples_used: samples_read,
@@ -579,24 +852,28 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 /// The accelerometric rate against the gyros, per band of gyro rate.
 fn print_bands(bands: &[crate::pipeline::BandSummary]) {
     let pct = |x: Option<f64>| x.map_or("-".to_owned(), |v| format!("{:.1} %", 100.0 * v));
+    let mps2 = |x: Option<f64>| x.map_or("-".to_owned(), |v| format!("{v:.3}"));
+    let clock = bands.iter().any(|b| b.median_rel_sqrt_crb_clock.is_some());
     println!(
-        "|w_accel - w_gyro| / |w_gyro| by band (sqrt(CRB)/|w| at the configured sigma, and at the readings' own \
-         scatter about the best rigid-body field):"
+        "|w_accel - w_gyro| / |w_gyro| by band; sqrt(CRB)/|w| at the configured sigma and at the readings' own \
+         scatter about the best rigid-body field{}:",
+        if clock { " (white noise | with the chips' clock term, SPEC §9)" } else { "" }
     );
     println!(
-        "{:>14} {:>8} {:>9} {:>9} {:>12} {:>14} {:>16}",
+        "{:>14} {:>8} {:>9} {:>9} {:>16} {:>16} {:>20}",
         "band deg/s", "samples", "median", "p90", "sqrt(CRB)", "scatter m/s2", "sqrt(CRB) there"
     );
+    let pair = |a: String, b: String| if clock { format!("{a} | {b}") } else { a };
     for b in bands {
         println!(
-            "{:>14} {:>8} {:>9} {:>9} {:>12} {:>14} {:>16}",
+            "{:>14} {:>8} {:>9} {:>9} {:>16} {:>16} {:>20}",
             format!("{:.0}-{:.0}", b.band_dps.0, b.band_dps.1),
             b.samples,
             pct(b.median_rel_error),
             pct(b.p90_rel_error),
-            pct(b.median_rel_sqrt_crb),
-            b.median_residual_sigma_mps2.map_or("-".to_owned(), |v| format!("{v:.3}")),
-            pct(b.median_rel_sqrt_crb_at_residual)
+            pair(pct(b.median_rel_sqrt_crb), pct(b.median_rel_sqrt_crb_clock)),
+            pair(mps2(b.median_residual_sigma_mps2), mps2(b.median_residual_sigma_clock_mps2)),
+            pair(pct(b.median_rel_sqrt_crb_at_residual), pct(b.median_rel_sqrt_crb_clock_at_residual))
         );
     }
 }

@@ -111,6 +111,57 @@ pub fn crb_triads(
     crb_from_fisher(&fisher_triads(positions_m, sigma_m_s2, omega_ib_b, gyro_sigmas_rad_s)?)
 }
 
+/// CRB of `(ω, ε, s)` for single-axis elements whose chips' samples were
+/// `ages_s` old (one per triad, SPEC §9), with the clock term's nuisance
+/// `v` (σ_v per component, m/s³; `None`: unknown, no prior): the Fisher
+/// information of `(θ, v)` with `∂A_e/∂v = τ_c e_e`, and the Schur
+/// complement on `θ` (the information `v` leaves for `θ`).
+pub fn crb_single_axis_aged(
+    geometry: &ArrayGeometry,
+    sigmas_m_s2: &[f64],
+    omega_ib_b: &Vector3<f64>,
+    ages_s: &[f64],
+    sigma_v_mps3: Option<f64>,
+) -> Result<Matrix9, SolverError> {
+    if sigmas_m_s2.len() != geometry.len() {
+        return Err(SolverError::ElementCount { expected: geometry.len(), got: sigmas_m_s2.len() });
+    }
+    if ages_s.len() != geometry.triads().len() {
+        return Err(SolverError::ElementCount { expected: geometry.triads().len(), got: ages_s.len() });
+    }
+    check_omega(omega_ib_b)?;
+    if sigma_v_mps3.is_none() && ages_s.iter().all(|&t| t == 0.0) {
+        // No clock term: nothing to project out.
+        return crb_single_axis(geometry, sigmas_m_s2, omega_ib_b, &[]);
+    }
+    let mut f = SMatrix::<f64, 12, 12>::zeros();
+    for (i, (el, &s)) in geometry.elements().iter().zip(sigmas_m_s2).enumerate() {
+        let s = positive("sigma", s)?;
+        let mut row = SMatrix::<f64, 1, 12>::zeros();
+        row.fixed_columns_mut::<9>(0).copy_from(&(el.axis.transpose() * phi(omega_ib_b, &el.position_m)));
+        if let Some(c) = geometry.triad_of_element(i) {
+            let t = ages_s[c];
+            if !(t.abs() <= crate::MAX_AGE_S) {
+                return Err(SolverError::AgeOutOfRange { index: c, value: t, limit: crate::MAX_AGE_S });
+            }
+            row.fixed_columns_mut::<3>(9).copy_from(&(el.axis.transpose() * t));
+        }
+        f += row.transpose() * row / (s * s);
+    }
+    if let Some(sv) = sigma_v_mps3 {
+        let sv = positive("sigma_v_mps3", sv)?;
+        for k in 9..12 {
+            f[(k, k)] += 1.0 / (sv * sv);
+        }
+    }
+    let fvv = f.fixed_view::<3, 3>(9, 9).into_owned();
+    let ftv = f.fixed_view::<9, 3>(0, 9).into_owned();
+    let fvv_inv =
+        fvv.try_inverse().ok_or(SolverError::Singular { what: "Fisher information of the clock nuisance" })?;
+    let schur = f.fixed_view::<9, 9>(0, 0).into_owned() - ftv * fvv_inv * ftv.transpose();
+    crb_from_fisher(&schur)
+}
+
 fn check_omega(w: &Vector3<f64>) -> Result<(), SolverError> {
     crate::common::finite_vec("omega_ib_b", w)
 }

@@ -33,6 +33,7 @@
 //! **Covariance**: to first order `δω = (I − ½ v vᵀ) δW v / |ω|`, so
 //! `Cov(ω) = G Cov(W) Gᵀ` with `Cov(x) = (Hᵀ R⁻¹ H)⁻¹` from the build.
 
+use crate::clock_nuisance::{ClockNuisance, ClockNuisanceSpec};
 use crate::common::positive_gap;
 use crate::common::{check_sample, finite_vec, sigmas};
 use crate::{Quality, QualityFlags, RateSolution, RateSolver, SolverError};
@@ -57,9 +58,18 @@ pub struct LeastSquaresBuilder {
     reading_sigma: f64,
     reading_sigmas: Option<Vec<f64>>,
     initial_rate: Option<Vector3<f64>>,
+    clock: Option<ClockNuisanceSpec>,
 }
 
 impl LeastSquaresBuilder {
+    /// Model the chips' sample clocks (SPEC §9): [`RateSolver::step_aged`]
+    /// then solves for the twelve unknowns and the nuisance `v` together
+    /// ([`crate::clock_nuisance`]). Needs a geometry of triads.
+    pub fn clock_nuisance(mut self, spec: ClockNuisanceSpec) -> Self {
+        self.clock = Some(spec);
+        self
+    }
+
     /// One white-noise σ for every reading, m/s² (default 1e-3).
     pub fn reading_sigma(mut self, sigma_m_s2: f64) -> Self {
         self.reading_sigma = sigma_m_s2;
@@ -117,14 +127,21 @@ impl LeastSquaresBuilder {
         let cov_x = &dinv * &v * (&sinv * &sinv) * v.transpose() * &dinv;
         let p_cols = (0..n).map(|i| Vector12::from_iterator(pinv.column(i).iter().copied())).collect();
         let cov_w = Matrix6::from_fn(|r, c| cov_x[(6 + r, 6 + c)]);
+        let h_rows: Vec<Vector12> = (0..n).map(|i| Vector12::from_iterator(h.row(i).iter().copied())).collect();
+        let cov_x12 = SMatrix::<f64, N_X, N_X>::from_fn(|r, c| cov_x[(r, c)]);
+        let nuisance = match &self.clock {
+            Some(spec) => Some(ClockNuisance::new(&self.geometry, &h_rows, &sig, spec)?.with_inverse(&cov_x12)),
+            None => None,
+        };
         // Noise floor of |ω|: below it the first-order covariance is void.
         let omega_floor = (cov_w.trace() / 6.0).sqrt().sqrt();
         let mut s = LeastSquares {
             p_cols,
-            h_rows: (0..n).map(|i| Vector12::from_iterator(h.row(i).iter().copied())).collect(),
+            h_rows,
             inv_sigmas: sig.iter().map(|s| 1.0 / s).collect(),
             cov_w,
-            cov_x: SMatrix::<f64, N_X, N_X>::from_fn(|r, c| cov_x[(r, c)]),
+            cov_x: cov_x12,
+            nuisance,
             omega_floor,
             initial_rate: self.initial_rate,
             prior: None,
@@ -159,6 +176,8 @@ pub struct LeastSquares {
     inv_sigmas: Vec<f64>,
     cov_w: Matrix6,
     cov_x: SMatrix<f64, N_X, N_X>,
+    /// The chips' clock term, when built with one.
+    nuisance: Option<ClockNuisance>,
     omega_floor: f64,
     initial_rate: Option<Vector3<f64>>,
     prior: Option<Vector3<f64>>,
@@ -210,6 +229,7 @@ impl LeastSquares {
             reading_sigma: 1e-3,
             reading_sigmas: None,
             initial_rate: None,
+            clock: None,
         }
     }
 
@@ -263,33 +283,79 @@ impl LeastSquares {
 
     /// First-order Cov(ω) for the unit eigenvector `v` and `|ω|`.
     #[inline(always)]
-    fn omega_cov(&self, v: &Vector3<f64>, norm: f64) -> Matrix3<f64> {
+    fn omega_cov(&self, cov_w: &Matrix6, v: &Vector3<f64>, norm: f64) -> Matrix3<f64> {
         let m = Matrix3x6::new(
             v.x, 0.0, 0.0, v.y, v.z, 0.0, //
             0.0, v.y, 0.0, v.x, 0.0, v.z, //
             0.0, 0.0, v.z, 0.0, v.x, v.y,
         );
         let g = (Matrix3::identity() - 0.5 * v * v.transpose()) * m / norm.max(self.omega_floor);
-        g * self.cov_w * g.transpose()
-    }
-}
-
-impl RateSolver for LeastSquares {
-    fn reading_count(&self) -> usize {
-        self.p_cols.len()
+        g * cov_w * g.transpose()
     }
 
+    /// The linear unknowns with the clock nuisance solved for too
+    /// ([`crate::clock_nuisance`]: the Schur complement on `v`), and the
+    /// covariance of their `W` block; `None` without a clock term.
     #[inline]
-    fn step(&mut self, readings: &[f64], dt_s: f64) -> Result<RateSolution, SolverError> {
-        check_sample(readings, self.p_cols.len(), dt_s)?;
-        let x = self.linear(readings);
+    fn linear_aged(&self, readings: &[f64], ages_s: &[f64]) -> Result<(Vector12, Matrix6, Vector3<f64>), SolverError> {
+        let x0 = self.linear(readings);
+        let Some(nu) = &self.nuisance else {
+            return Err(SolverError::NoClockModel);
+        };
+        let Some(sn) = nu.sample(ages_s, readings)? else {
+            return Ok((x0, self.cov_w, Vector3::zeros()));
+        };
+        let q = sn.q.ok_or(SolverError::Singular { what: "clock nuisance without K₀⁻¹" })?;
+        // (S − Cᵀ K₀⁻¹ C) u = b − Cᵀ x̂₀,   x = x̂₀ − K₀⁻¹ C u.
+        let y = sn.s - sn.c.transpose() * q;
+        let y_inv = y.try_inverse().ok_or(SolverError::Singular { what: "clock nuisance (Schur complement)" })?;
+        let u = y_inv * (sn.b - sn.c.transpose() * x0);
+        let x = x0 - q * u;
+        let qw = q.fixed_rows::<6>(6);
+        let cov_w = self.cov_w + qw * y_inv * qw.transpose();
+        Ok((x, cov_w, u))
+    }
+
+    /// [`Self::residual_scale`] with the clock nuisance fitted too (SPEC
+    /// §9): `sqrt(χ² / (n − 15))`; `None` without redundancy beyond the
+    /// fifteen unknowns.
+    pub fn residual_scale_aged(&self, readings: &[f64], ages_s: &[f64]) -> Result<Option<f64>, SolverError> {
+        let mut r = vec![0.0; readings.len()];
+        self.residuals_aged(readings, ages_s, &mut r)?;
+        let Some(dof) = readings.len().checked_sub(N_X + 3).filter(|&d| d > 0) else {
+            return Ok(None);
+        };
+        let chi2: f64 = r.iter().zip(&self.inv_sigmas).map(|(r, w)| (r * w).powi(2)).sum();
+        Ok(Some((chi2 / dof as f64).sqrt()))
+    }
+
+    /// Each reading's residual about the best rigid-body field with the clock
+    /// nuisance fitted too (SPEC §2, §9), m/s², into `out` (geometry order).
+    pub fn residuals_aged(&self, readings: &[f64], ages_s: &[f64], out: &mut [f64]) -> Result<(), SolverError> {
+        if readings.len() != self.p_cols.len() {
+            return Err(SolverError::ReadingCount { expected: self.p_cols.len(), got: readings.len() });
+        }
+        if out.len() != readings.len() {
+            return Err(SolverError::ReadingCount { expected: readings.len(), got: out.len() });
+        }
+        let (x, _, u) = self.linear_aged(readings, ages_s)?;
+        let nu = self.nuisance.as_ref().ok_or(SolverError::NoClockModel)?;
+        for (i, ((o, h), a)) in out.iter_mut().zip(&self.h_rows).zip(readings).enumerate() {
+            *o = a - h.dot(&x) - nu.reading_term(i, ages_s, &u);
+        }
+        Ok(())
+    }
+
+    /// ω, its covariance and flags from the linear unknowns (both steps).
+    #[inline(always)]
+    fn solve_from_linear(&mut self, x: &Vector12, cov_w: &Matrix6, dt_s: f64) -> RateSolution {
         let f = Vector3::new(x[0], x[1], x[2]);
         let eps = Vector3::new(x[3], x[4], x[5]);
         let w = Matrix3::new(x[6], x[9], x[10], x[9], x[7], x[11], x[10], x[11], x[8]);
         let (mut omega, negative_square_clamped) = rate_from_w(&w);
         let norm = omega.norm();
         let v = if norm > 0.0 { omega / norm } else { Vector3::x() };
-        let omega_cov = self.omega_cov(&v, norm);
+        let omega_cov = self.omega_cov(cov_w, &v, norm);
 
         let below_effective_use = omega_cov.trace() > 0.25 * norm * norm;
         let var_m = omega_cov.trace() / 3.0;
@@ -327,7 +393,7 @@ impl RateSolver for LeastSquares {
 
         self.prior = None;
         self.track = Some(track);
-        Ok(RateSolution {
+        RateSolution {
             f_o_b: f,
             omega_ib_b: omega,
             epsilon_b: Some(eps),
@@ -335,7 +401,28 @@ impl RateSolver for LeastSquares {
                 omega_cov,
                 flags: QualityFlags { negative_square_clamped, sign_ambiguous, below_effective_use },
             },
-        })
+        }
+    }
+}
+
+impl RateSolver for LeastSquares {
+    fn reading_count(&self) -> usize {
+        self.p_cols.len()
+    }
+
+    #[inline]
+    fn step(&mut self, readings: &[f64], dt_s: f64) -> Result<RateSolution, SolverError> {
+        check_sample(readings, self.p_cols.len(), dt_s)?;
+        let x = self.linear(readings);
+        let cov_w = self.cov_w;
+        Ok(self.solve_from_linear(&x, &cov_w, dt_s))
+    }
+
+    #[inline]
+    fn step_aged(&mut self, readings: &[f64], ages_s: &[f64], dt_s: f64) -> Result<RateSolution, SolverError> {
+        check_sample(readings, self.p_cols.len(), dt_s)?;
+        let (x, cov_w, _) = self.linear_aged(readings, ages_s)?;
+        Ok(self.solve_from_linear(&x, &cov_w, dt_s))
     }
 
     fn set_rate_prior(&mut self, omega_ib_b: Vector3<f64>) {

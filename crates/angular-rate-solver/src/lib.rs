@@ -7,11 +7,13 @@
 // `omega_ib_b` = ω, `epsilon_b` = ε, reading `A_i`, element position `r_i`,
 // axis `e_i`.
 
+pub mod clock_nuisance;
 pub mod closed_form;
 pub mod crb;
 pub mod delay;
 pub mod error_model;
 pub mod least_squares;
+pub mod maximum_likelihood;
 pub mod recursive;
 pub mod smoother;
 
@@ -19,8 +21,10 @@ mod common;
 pub use common::{DT_RANGE_S, MAX_READING_MPS2};
 mod spd;
 
+pub use clock_nuisance::{ClockNuisanceSpec, MAX_AGE_S};
 pub use closed_form::{ClosedFormSixRadial, ClosedFormSixRadialBuilder};
 pub use least_squares::{LeastSquares, LeastSquaresBuilder};
+pub use maximum_likelihood::{MaximumLikelihood, MaximumLikelihoodBuilder};
 pub use recursive::{Recursive, RecursiveBuilder};
 pub use smoother::FixedLagSmoother;
 
@@ -45,6 +49,17 @@ pub trait RateSolver {
     /// non-finite reading or `dt_s <= 0` is an `Err`, and the solver state is
     /// left as it was.
     fn step(&mut self, readings: &[f64], dt_s: f64) -> Result<RateSolution, SolverError>;
+
+    /// [`RateSolver::step`] for an array of IMUs whose chips' latest
+    /// samples were `ages_s` old at the readout (one age per triad of the
+    /// geometry, s; SPEC §9): the solver then treats the clock term as a
+    /// per-sample nuisance ([`clock_nuisance`]). Only solvers built with a
+    /// clock nuisance take ages; the others return
+    /// [`SolverError::NoClockModel`].
+    fn step_aged(&mut self, readings: &[f64], ages_s: &[f64], dt_s: f64) -> Result<RateSolution, SolverError> {
+        let _ = (readings, ages_s, dt_s);
+        Err(SolverError::NoClockModel)
+    }
 
     /// Anchor the sign of ω (SPEC §8) with a prior rate, e.g. from
     /// gyro truth or a known spin sense, valid at the next sample. It
@@ -190,6 +205,19 @@ pub enum SolverError {
         /// The domain it must lie in.
         expected: &'static str,
     },
+    /// A sample age is not finite or beyond [`MAX_AGE_S`].
+    #[error("sample age {index} = {value} s is invalid (|age| <= {limit} s)")]
+    AgeOutOfRange {
+        /// Zero-based chip index.
+        index: usize,
+        /// The age given, s.
+        value: f64,
+        /// The limit, s.
+        limit: f64,
+    },
+    /// Sample ages were given to a solver built without a clock model.
+    #[error("this solver was built without the chips' clock model (SPEC §9): no sample ages expected")]
+    NoClockModel,
     /// A per-element list (σ per element) has the wrong length.
     #[error("expected {expected} per-element values, got {got}")]
     ElementCount {

@@ -33,6 +33,7 @@
 //! the least-squares solution (SPEC §2) whose sign is arbitrary, and every
 //! solution is flagged `sign_ambiguous` until [`RateSolver::set_rate_prior`].
 
+use crate::clock_nuisance::{ClockNuisance, ClockNuisanceSpec};
 use crate::common::{check_sample, finite_vec, non_negative, positive, sigmas};
 use crate::least_squares::{LeastSquares, design_matrix};
 use crate::spd;
@@ -42,8 +43,8 @@ use nalgebra::{ArrayStorage, Matrix6x3, SMatrix, SVector, Vector3};
 
 pub(crate) type Vector9 = SVector<f64, 9>;
 pub(crate) type Matrix9 = SMatrix<f64, 9, 9>;
-type Vector12 = SVector<f64, 12>;
-type Matrix12 = SMatrix<f64, 12, 12>;
+pub(crate) type Vector12 = SVector<f64, 12>;
+pub(crate) type Matrix12 = SMatrix<f64, 12, 12>;
 
 /// Minimum Gauss–Newton iterations at the first sample, where the
 /// linearisation point (prior or least squares) can be far off.
@@ -61,9 +62,18 @@ pub struct RecursiveBuilder {
     q_eps: f64,
     q_f: f64,
     iterations: usize,
+    clock: Option<ClockNuisanceSpec>,
 }
 
 impl RecursiveBuilder {
+    /// Model the chips' sample clocks (SPEC §9): [`RateSolver::step_aged`]
+    /// then takes the clock term as a per-sample nuisance in the update
+    /// ([`crate::clock_nuisance`]). Needs a geometry of triads.
+    pub fn clock_nuisance(mut self, spec: ClockNuisanceSpec) -> Self {
+        self.clock = Some(spec);
+        self
+    }
+
     /// One white-noise σ for every reading, m/s² (default 1e-3).
     pub fn reading_sigma(mut self, sigma_m_s2: f64) -> Self {
         self.reading_sigma = sigma_m_s2;
@@ -129,7 +139,11 @@ impl RecursiveBuilder {
         if let Some(w) = &self.initial_rate {
             finite_vec("initial_rate", w)?;
         }
-        let lsq = match LeastSquares::builder(&self.geometry).reading_sigmas(&sig).build() {
+        let mut lsq_builder = LeastSquares::builder(&self.geometry).reading_sigmas(&sig);
+        if let Some(spec) = self.clock {
+            lsq_builder = lsq_builder.clock_nuisance(spec);
+        }
+        let lsq = match lsq_builder.build() {
             Ok(l) => Some(l),
             Err(e) if self.initial_rate.is_none() => return Err(e),
             Err(_) => None,
@@ -137,16 +151,23 @@ impl RecursiveBuilder {
         // z-projection Hᵀ R⁻¹ (12 × n, by columns) and K = Hᵀ R⁻¹ H.
         let h = design_matrix(&self.geometry);
         let mut zcols = Vec::with_capacity(n);
+        let mut rows = Vec::with_capacity(n);
         let mut k = Matrix12::zeros();
         for (i, s) in sig.iter().enumerate() {
             let row = Vector12::from_iterator(h.row(i).iter().copied());
             let w = 1.0 / (s * s);
             k += w * row * row.transpose();
             zcols.push(w * row);
+            rows.push(row);
         }
+        let nuisance = match &self.clock {
+            Some(spec) => Some(ClockNuisance::new(&self.geometry, &rows, &sig, spec)?),
+            None => None,
+        };
         let mut out = Recursive {
             zcols,
             k,
+            nuisance,
             init_sigma,
             q_omega2: q_omega * q_omega,
             q_eps2: q_eps * q_eps,
@@ -169,6 +190,8 @@ pub struct Recursive {
     zcols: Vec<Vector12>,
     /// `H_linᵀ R⁻¹ H_lin`.
     k: Matrix12,
+    /// The chips' clock term, when built with one.
+    nuisance: Option<ClockNuisance>,
     init_sigma: f64,
     q_omega2: f64,
     q_eps2: f64,
@@ -198,6 +221,7 @@ impl Recursive {
             q_eps: 100.0,
             q_f: 1e3,
             iterations: 1,
+            clock: None,
         }
     }
 
@@ -213,7 +237,12 @@ impl Recursive {
     }
 
     /// Initial (x, P) at the first sample.
-    fn initialise(&mut self, readings: &[f64], dt_s: f64) -> Result<(Vector9, Matrix9), SolverError> {
+    fn initialise(
+        &mut self,
+        readings: &[f64],
+        ages_s: Option<&[f64]>,
+        dt_s: f64,
+    ) -> Result<(Vector9, Matrix9), SolverError> {
         let s2 = self.init_sigma * self.init_sigma;
         let mut p = Matrix9::zeros();
         let mut x = Vector9::zeros();
@@ -223,7 +252,10 @@ impl Recursive {
                     Some(w) => lsq.set_rate_prior(w),
                     None => lsq.reset(),
                 }
-                let sol = lsq.step(readings, dt_s)?;
+                let sol = match ages_s {
+                    Some(a) => lsq.step_aged(readings, a, dt_s)?,
+                    None => lsq.step(readings, dt_s)?,
+                };
                 let eps = sol.epsilon_b.unwrap_or_else(Vector3::zeros);
                 x.fixed_rows_mut::<3>(0).copy_from(&sol.omega_ib_b);
                 x.fixed_rows_mut::<3>(3).copy_from(&eps);
@@ -290,16 +322,39 @@ impl Recursive {
         z
     }
 
-    /// One Gauss–Newton step of the MAP cost linearised at `xj`; returns
-    /// the new state and the Cholesky factor of the information matrix.
+    /// The sample's measurement as normal equations of the linear unknowns:
+    /// `K = H_linᵀ R⁻¹ H_lin` and `z = H_linᵀ R⁻¹ A`, with the clock term
+    /// reduced out when ages are given.
     #[inline(always)]
-    fn gauss_newton(
+    pub(crate) fn normal_equations(
         &self,
+        readings: &[f64],
+        ages_s: Option<&[f64]>,
+    ) -> Result<(Matrix12, Vector12), SolverError> {
+        let z0 = self.project(readings);
+        match (ages_s, &self.nuisance) {
+            (None, _) => Ok((self.k, z0)),
+            (Some(_), None) => Err(SolverError::NoClockModel),
+            (Some(a), Some(nu)) => Ok(match nu.sample(a, readings)? {
+                Some(sn) => (sn.reduce_information(&self.k), sn.reduce_projection(&z0)),
+                None => (self.k, z0),
+            }),
+        }
+    }
+
+    /// One Gauss–Newton step of the MAP cost linearised at `xj` (a Newton
+    /// step with `newton`, where the full Hessian is positive definite);
+    /// returns the new state, the Cholesky factor of the Gauss–Newton
+    /// information matrix and the step's decrement.
+    #[inline(always)]
+    pub(crate) fn gauss_newton(
+        k: &Matrix12,
         z: &Vector12,
         x_pred: &Vector9,
         lambda_pred: &Matrix9,
         xj: &Vector9,
-    ) -> Result<(Vector9, [[f64; 9]; 9]), SolverError> {
+        newton: bool,
+    ) -> Result<GaussNewtonStep, SolverError> {
         let (wx, wy, wz) = (xj[0], xj[1], xj[2]);
         // x_lin(θ) = (w_O, ε, W_xx, W_yy, W_zz, W_xy, W_xz, W_yz).
         let xl = Vector12::from([
@@ -337,7 +392,7 @@ impl Recursive {
             wz,
             wy,
         );
-        let r = z - self.k * xl;
+        let r = z - k * xl;
         let mut rhs = Vector9::zeros();
         rhs.fixed_rows_mut::<3>(0).copy_from(&(d.transpose() * r.fixed_rows::<6>(6)));
         rhs.fixed_rows_mut::<3>(3).copy_from(&r.fixed_rows::<3>(3));
@@ -345,9 +400,9 @@ impl Recursive {
         rhs -= lambda_pred * (xj - x_pred);
         // K J by blocks (θ = (ω, ε, w_O)), then Jᵀ (K J).
         let mut kj = SMatrix::<f64, 12, 9>::zeros();
-        kj.fixed_columns_mut::<3>(0).copy_from(&(self.k.fixed_columns::<6>(6) * d));
-        kj.fixed_columns_mut::<3>(3).copy_from(&self.k.fixed_columns::<3>(3));
-        kj.fixed_columns_mut::<3>(6).copy_from(&self.k.fixed_columns::<3>(0));
+        kj.fixed_columns_mut::<3>(0).copy_from(&(k.fixed_columns::<6>(6) * d));
+        kj.fixed_columns_mut::<3>(3).copy_from(&k.fixed_columns::<3>(3));
+        kj.fixed_columns_mut::<3>(6).copy_from(&k.fixed_columns::<3>(0));
         let mut lambda = *lambda_pred;
         {
             let mut b = lambda.fixed_rows_mut::<3>(0);
@@ -364,8 +419,25 @@ impl Recursive {
         // The lower triangle is what the factorisation reads; rows of a
         // column-major array are its columns, fine for a symmetric matrix.
         let l = spd::cholesky(&lambda.data.0).ok_or(SolverError::Singular { what: "filter information matrix" })?;
-        let dx = spd::solve(&l, &rhs.data.0[0]);
-        Ok((xj + Vector9::from(dx), l))
+        // Newton: the cost's curvature also has the residual's term,
+        // −Σ_j r_j ∂²W_j/∂ω² on the ω block (W is quadratic in ω). Where
+        // the readings misfit the model by several σ, Gauss–Newton without it
+        // converges only linearly; with it, quadratically near the optimum.
+        // Far from it the full Hessian may be indefinite: then the
+        // Gauss–Newton step.
+        let newton_chol = newton
+            .then(|| {
+                let (rxx, ryy, rzz, rxy, rxz, ryz) = (r[6], r[7], r[8], r[9], r[10], r[11]);
+                let c = nalgebra::Matrix3::new(2.0 * rxx, rxy, rxz, rxy, 2.0 * ryy, ryz, rxz, ryz, 2.0 * rzz);
+                let mut h = lambda;
+                let mut b = h.fixed_view_mut::<3, 3>(0, 0);
+                b -= c;
+                spd::cholesky(&h.data.0)
+            })
+            .flatten();
+        let dx = Vector9::from(spd::solve(newton_chol.as_ref().unwrap_or(&l), &rhs.data.0[0]));
+        let decrement = rhs.dot(&dx);
+        Ok(GaussNewtonStep { x: xj + dx, chol: l, decrement })
     }
 }
 
@@ -388,6 +460,21 @@ pub(crate) struct FilterStep {
     /// No prior has fixed the sign of ω.
     pub sign_ambiguous: bool,
 }
+
+/// The result of one Gauss–Newton step.
+pub(crate) struct GaussNewtonStep {
+    /// The new linearisation point.
+    pub x: Vector9,
+    /// Cholesky factor of the information matrix at the old point.
+    pub chol: [[f64; 9]; 9],
+    /// `gᵀ Λ⁻¹ g`: the step's squared length in the information metric
+    /// (the cost decrease the quadratic model predicts, twice).
+    pub decrement: f64,
+}
+
+/// Gauss–Newton stops once a step's decrement is below this (a step of
+/// 1e-4 σ): further steps change nothing the covariance can see.
+pub(crate) const CONVERGED_DECREMENT: f64 = 1e-8;
 
 impl FilterStep {
     /// The solution of a state `(ω, ε, w_O)` with covariance `p`.
@@ -419,27 +506,37 @@ impl Recursive {
     /// [`RateSolver::step`], returning the prediction and update (inlined,
     /// so that `step` does not copy out what it does not use).
     #[inline(always)]
-    pub(crate) fn step_recorded(&mut self, readings: &[f64], dt_s: f64) -> Result<FilterStep, SolverError> {
+    pub(crate) fn step_recorded(
+        &mut self,
+        readings: &[f64],
+        ages_s: Option<&[f64]>,
+        dt_s: f64,
+    ) -> Result<FilterStep, SolverError> {
         check_sample(readings, self.zcols.len(), dt_s)?;
+        // The measurement (clock term checked before any state changes).
+        let (k, z) = self.normal_equations(readings, ages_s)?;
         let (x_pred, p_pred, iters, started) = match self.state {
             Some((mut x, mut p)) => {
                 self.predict(&mut x, &mut p, dt_s);
                 (x, p, self.iterations, false)
             }
             None => {
-                let (x, p) = self.initialise(readings, dt_s)?;
+                let (x, p) = self.initialise(readings, ages_s, dt_s)?;
                 (x, p, self.iterations.max(FIRST_ITERATIONS), true)
             }
         };
         let lp = spd::cholesky(&p_pred.data.0).ok_or(SolverError::Singular { what: "predicted covariance" })?;
         let lambda_pred = Matrix9::from_data(ArrayStorage(spd::inverse(&lp)));
-        let z = self.project(readings);
         let mut xj = x_pred;
         let mut chol = None;
-        for _ in 0..iters {
-            let (xn, c) = self.gauss_newton(&z, &x_pred, &lambda_pred, &xj)?;
+        for it in 0..iters {
+            let GaussNewtonStep { x: xn, chol: c, decrement } =
+                Self::gauss_newton(&k, &z, &x_pred, &lambda_pred, &xj, it > 0)?;
             xj = xn;
             chol = Some(c);
+            if decrement < CONVERGED_DECREMENT {
+                break;
+            }
         }
         let p = match chol {
             Some(c) => Matrix9::from_data(ArrayStorage(spd::inverse(&c))),
@@ -463,7 +560,11 @@ impl RateSolver for Recursive {
     }
 
     fn step(&mut self, readings: &[f64], dt_s: f64) -> Result<RateSolution, SolverError> {
-        self.step_recorded(readings, dt_s).map(|r| r.solution())
+        self.step_recorded(readings, None, dt_s).map(|r| r.solution())
+    }
+
+    fn step_aged(&mut self, readings: &[f64], ages_s: &[f64], dt_s: f64) -> Result<RateSolution, SolverError> {
+        self.step_recorded(readings, Some(ages_s), dt_s).map(|r| r.solution())
     }
 
     fn set_rate_prior(&mut self, omega_ib_b: Vector3<f64>) {

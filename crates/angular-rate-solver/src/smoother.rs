@@ -82,10 +82,21 @@ impl FixedLagSmoother {
     /// non-finite backward pass (overflow on absurd input) is an error,
     /// and so is every later `push` or `finish`: the samples held are lost.
     pub fn push(&mut self, readings: &[f64], dt_s: f64) -> Result<(), SolverError> {
+        self.push_inner(readings, None, dt_s)
+    }
+
+    /// [`Self::push`] with the chips' sample ages, as
+    /// [`RateSolver::step_aged`] (the filter must be built with a clock
+    /// nuisance).
+    pub fn push_aged(&mut self, readings: &[f64], ages_s: &[f64], dt_s: f64) -> Result<(), SolverError> {
+        self.push_inner(readings, Some(ages_s), dt_s)
+    }
+
+    fn push_inner(&mut self, readings: &[f64], ages_s: Option<&[f64]>, dt_s: f64) -> Result<(), SolverError> {
         if self.failed {
             return Err(NON_FINITE);
         }
-        let step = self.filter.step_recorded(readings, dt_s)?;
+        let step = self.filter.step_recorded(readings, ages_s, dt_s)?;
         self.window.push_back(step);
         if self.window.len() >= 2 * self.lag {
             self.release(self.window.len() - self.lag)?;

@@ -39,6 +39,7 @@
 //! factors are only as good as `g`, biases do not depend on it. Use the
 //! local value (WGS-84 normal gravity at the site) when scale matters.
 
+use crate::clock::SampleClock;
 use crate::error::SensorError;
 use crate::geometry::ArrayGeometry;
 use nalgebra::{DMatrix, Matrix3, SMatrix, SVector, SymmetricEigen, Vector3};
@@ -739,6 +740,12 @@ pub struct TriadCalibration {
     /// really are (see [`crate::refinement`]). `None`: at the nominal position.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub element_offsets_m: Option<[[f64; 3]; 3]>,
+    /// How much noisier each of the x, y, z accelerometers is than the
+    /// estimator's σ in motion (from the dynamic part: the readings'
+    /// scatter about the rigid-body field per element, relative to all
+    /// elements'); `None`: all alike.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reading_sigma_scale: Option<[f64; 3]>,
 }
 
 impl TriadCalibration {
@@ -751,6 +758,7 @@ impl TriadCalibration {
             residual_rms_before_mps2: 0.0,
             residual_rms_after_mps2: 0.0,
             element_offsets_m: None,
+            reading_sigma_scale: None,
         }
     }
 
@@ -789,8 +797,90 @@ pub struct Calibration {
     /// base with it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub accel_delay_s: Option<f64>,
+    /// The chips' sample clocks (SPEC §9), measured on the calibration
+    /// log's gyros; `None` when not estimated.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clock: Option<ClockCalibration>,
+    /// The estimator settings `abins calibrate` measured and tuned on the
+    /// log; replay uses them unless told otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimator: Option<EstimatorSettings>,
     /// One entry per triad of the geometry.
     pub triads: Vec<TriadCalibration>,
+}
+
+/// The chips' sample clocks as calibrated (one per triad, geometry order).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClockCalibration {
+    /// Absolute time the clocks' phases refer to (the calibration log's
+    /// first sample), s. The phases hold for that log only: a chip's clock
+    /// restarts at power-up, so replay finds the phases of each log from
+    /// its accelerometers ([`crate::clock_tracking`]); the rates carry over.
+    pub reference_epoch_s: f64,
+    /// The array's readout period found in the log, s.
+    pub readout_period_s: f64,
+    /// Fraction of the chips' gyro disagreement the fitted ages explain.
+    pub disagreement_explained: f64,
+    /// One clock per triad.
+    pub chips: Vec<SampleClock>,
+}
+
+/// Settings of the angular-rate estimator, as `abins calibrate` chose them
+/// (plain data; the replay side maps them onto a solver).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EstimatorSettings {
+    /// Per-reading white noise at rest (the poses' scatter), m/s².
+    pub rest_sigma_mps2: f64,
+    /// Per-reading noise of the moving array about the rigid-body field
+    /// (with the clock term where modelled), median over the fast samples,
+    /// m/s².
+    pub dynamic_sigma_mps2: f64,
+    /// The σ the estimator assumes, m/s² (maximum likelihood over the
+    /// innovations, jointly with the process noise).
+    pub reading_sigma_mps2: f64,
+    /// Spectral density of the angular jerk driving ε, rad/s²/√s (the
+    /// same maximum likelihood).
+    pub angular_accel_noise: f64,
+    /// Gauss–Newton iterations per sample.
+    pub iterations: usize,
+    /// Lag of the smoother for offline replay, samples.
+    pub smooth_lag_samples: usize,
+    /// Whether the chips' clock term is modelled.
+    pub clock_model: bool,
+}
+
+impl EstimatorSettings {
+    /// `Err` naming the first value out of its domain.
+    pub fn validate(&self) -> Result<(), SensorError> {
+        for (name, v) in [
+            ("estimator.rest_sigma_mps2", self.rest_sigma_mps2),
+            ("estimator.dynamic_sigma_mps2", self.dynamic_sigma_mps2),
+            ("estimator.reading_sigma_mps2", self.reading_sigma_mps2),
+            ("estimator.angular_accel_noise", self.angular_accel_noise),
+        ] {
+            crate::error::check_positive(name, v)?;
+            if v > 1e9 {
+                return Err(SensorError::InvalidParameter { name, value: v, reason: "must be at most 1e9" });
+            }
+        }
+        if !(1..=100_000).contains(&self.smooth_lag_samples) {
+            return Err(SensorError::InvalidParameter {
+                name: "estimator.smooth_lag_samples",
+                value: self.smooth_lag_samples as f64,
+                reason: "must be 1 to 100000",
+            });
+        }
+        if !(1..=100).contains(&self.iterations) {
+            return Err(SensorError::InvalidParameter {
+                name: "estimator.iterations",
+                value: self.iterations as f64,
+                reason: "must be 1 to 100",
+            });
+        }
+        Ok(())
+    }
 }
 
 impl Calibration {
@@ -800,6 +890,8 @@ impl Calibration {
             gravity_mps2: 9.81,
             poses: 0,
             accel_delay_s: None,
+            clock: None,
+            estimator: None,
             triads: vec![TriadCalibration::identity(); triads],
         }
     }
@@ -817,6 +909,24 @@ impl Calibration {
                 reason: "must be finite and within ±0.1 s",
             });
         }
+        if let Some(c) = &self.clock {
+            crate::error::check_finite("clock.reference_epoch_s", c.reference_epoch_s)?;
+            crate::error::check_positive("clock.readout_period_s", c.readout_period_s)?;
+            crate::error::check_finite("clock.disagreement_explained", c.disagreement_explained)?;
+            if c.chips.len() != self.triads.len() {
+                return Err(SensorError::ReadingCount {
+                    what: "clock.chips",
+                    expected: self.triads.len(),
+                    got: c.chips.len(),
+                });
+            }
+            for chip in &c.chips {
+                chip.validate()?;
+            }
+        }
+        if let Some(e) = &self.estimator {
+            e.validate()?;
+        }
         for t in &self.triads {
             let values =
                 t.accel_correction.iter().flatten().chain(&t.accel_bias_mps2).chain(t.gyro_bias_rad_s.iter().flatten());
@@ -825,6 +935,13 @@ impl Calibration {
                     name: "calibration entry",
                     value: bad,
                     reason: "must be finite",
+                });
+            }
+            if let Some(bad) = t.reading_sigma_scale.iter().flatten().copied().find(|x| !(*x > 0.0 && *x <= 1e3)) {
+                return Err(SensorError::InvalidParameter {
+                    name: "reading_sigma_scale",
+                    value: bad,
+                    reason: "must be positive and at most 1000",
                 });
             }
             if let Some(bad) = t.element_offsets_m.iter().flatten().flatten().copied().find(|x| !(x.abs() <= 0.05)) {
@@ -885,6 +1002,21 @@ impl Calibration {
             }
         }
         geometry.with_elements(elements)
+    }
+
+    /// Per-element σ for an estimator whose common σ is `sigma_mps2`: each
+    /// triad's elements scaled by its `reading_sigma_scale` (geometry order;
+    /// elements outside triads keep `sigma_mps2`).
+    pub fn reading_sigmas(&self, geometry: &ArrayGeometry, sigma_mps2: f64) -> Vec<f64> {
+        let mut out = vec![sigma_mps2; geometry.len()];
+        for (cal, triad) in self.triads.iter().zip(geometry.triads()) {
+            if let Some(scale) = cal.reading_sigma_scale {
+                for (j, i) in triad.element_range().enumerate() {
+                    out[i] = sigma_mps2 * scale[j];
+                }
+            }
+        }
+        out
     }
 
     /// The triads' gyro biases rotated into array axes and averaged: the
@@ -972,9 +1104,17 @@ pub fn calibrate(
             residual_rms_before_mps2: fit.residual_rms_before_mps2,
             residual_rms_after_mps2: fit.residual_rms_after_mps2,
             element_offsets_m: None,
+            reading_sigma_scale: None,
         });
     }
-    Ok(Calibration { gravity_mps2: config.gravity_mps2, poses: poses.len(), accel_delay_s: None, triads })
+    Ok(Calibration {
+        gravity_mps2: config.gravity_mps2,
+        poses: poses.len(),
+        accel_delay_s: None,
+        clock: None,
+        estimator: None,
+        triads,
+    })
 }
 
 #[cfg(test)]

@@ -200,6 +200,30 @@ impl ArrayGeometry {
         &self.triads
     }
 
+    /// Each triad's three readings as one array-frame vector, `Σ_j e_j A_j`
+    /// over its elements (the triad's reading rotated into the array frame:
+    /// its axes are orthonormal). `out` holds one vector per triad.
+    pub fn triad_vectors(&self, readings: &[f64], out: &mut [Vector3<f64>]) -> Result<(), SensorError> {
+        if readings.len() != self.elements.len() {
+            return Err(SensorError::ReadingCount {
+                what: "readings",
+                expected: self.elements.len(),
+                got: readings.len(),
+            });
+        }
+        if out.len() != self.triads.len() {
+            return Err(SensorError::ReadingCount {
+                what: "triad vectors",
+                expected: self.triads.len(),
+                got: out.len(),
+            });
+        }
+        for (o, t) in out.iter_mut().zip(&self.triads) {
+            *o = t.element_range().map(|i| self.elements[i].axis * readings[i]).sum();
+        }
+        Ok(())
+    }
+
     /// Index of the triad that owns element `element`, if any.
     pub fn triad_of_element(&self, element: usize) -> Option<usize> {
         self.triads.iter().position(|t| t.element_range().contains(&element))

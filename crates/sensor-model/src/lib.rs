@@ -3,6 +3,9 @@
 
 pub mod calibration;
 mod channel;
+pub mod clock;
+pub mod clock_fit;
+pub mod clock_tracking;
 pub mod error;
 pub mod geometry;
 pub mod gyro;
@@ -13,9 +16,13 @@ pub mod refinement;
 pub mod simulator;
 
 pub use calibration::{
-    AccelFit, Calibration, CalibrationConfig, ImuArraySample, StaticDetectorConfig, StaticPose, StaticPoseDetector,
-    TriadCalibration, TriadPoseStats, calibrate, detect_static_poses, fit_accel_triad,
+    AccelFit, Calibration, CalibrationConfig, ClockCalibration, EstimatorSettings, ImuArraySample,
+    StaticDetectorConfig, StaticPose, StaticPoseDetector, TriadCalibration, TriadPoseStats, calibrate,
+    detect_static_poses, fit_accel_triad,
 };
+pub use clock::{MAX_FREQUENCY_OFFSET, SampleClock, draw_clocks, remove_clock_term};
+pub use clock_fit::{ChipClockFit, ClockFit, GyroClockFit};
+pub use clock_tracking::{ClockTrack, ClockTracker, ClockTrackerConfig, ClockTrackerStats};
 pub use error::{GeometryError, SensorError};
 pub use geometry::{
     ArrayGeometry, ArrayGeometryBuilder, ImuTriad, SensingElement, Triad, angles_from_axis, axis_from_angles,
