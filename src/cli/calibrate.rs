@@ -104,10 +104,17 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             p.samples
         );
     }
-    let mut cal = calibrate(g, &poses, &CalibrationConfig { gravity_mps2: a.gravity, ..CalibrationConfig::default() })
-        .with_context(|| format!("{}: calibration from {} poses", a.input.display(), poses.len()))?;
-    println!("  triad  | |y| - g| RMS before, m/s2  after, m/s2   bias, m/s2");
-    for (t, c) in cal.triads.iter().enumerate() {
+    let mut cal = if poses.is_empty() {
+        println!("  no static pose: the accelerometers' and gyros' biases and scales are left uncorrected");
+        Calibration::identity(triads.len())
+    } else {
+        calibrate(g, &poses, &CalibrationConfig { gravity_mps2: a.gravity, ..CalibrationConfig::default() })
+            .with_context(|| format!("{}: calibration from {} poses", a.input.display(), poses.len()))?
+    };
+    if !poses.is_empty() {
+        println!("  triad  | |y| - g| RMS before, m/s2  after, m/s2   bias, m/s2");
+    }
+    for (t, c) in cal.triads.iter().enumerate().filter(|_| !poses.is_empty()) {
         println!(
             "  {:>5}  {:>24.4} {:>13.5}   [{:+.4}, {:+.4}, {:+.4}]",
             t + 1,
@@ -121,8 +128,20 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if geometry.reference_gyro_topic().is_none() {
         cal.clock = clock_pass(&a.input, &geometry, &cal)?;
     }
-    let rest_sigma = rest_sigma(&poses);
-    println!("  readings' noise at rest: {rest_sigma:.4} m/s2 (RMS over the poses' per-axis scatter)");
+    let rest_sigma = match rest_sigma(&poses) {
+        Some(s) => {
+            println!("  readings' noise at rest: {s:.4} m/s2 (RMS over the poses' per-axis scatter)");
+            s
+        }
+        None => {
+            let s = low_scatter(&a.input, &geometry, &cal)?;
+            println!(
+                "  readings' noise: {s:.4} m/s2 (no static pose: the 5th percentile of the scatter about the \
+                 rigid-body field)"
+            );
+            s
+        }
+    };
     if !a.static_only {
         dynamic_refinement(&a, &geometry, &mut cal, rest_sigma)?;
         // A refinement that went wrong (offsets beyond 5 cm, a delay beyond
@@ -139,8 +158,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The readings' white noise at rest: RMS of the poses' per-axis scatter.
-fn rest_sigma(poses: &[StaticPose]) -> f64 {
+/// The readings' white noise at rest: RMS of the poses' per-axis scatter
+/// (`None` without poses).
+fn rest_sigma(poses: &[StaticPose]) -> Option<f64> {
     let (mut sum, mut n) = (0.0, 0usize);
     for p in poses {
         for t in &p.triads {
@@ -148,7 +168,32 @@ fn rest_sigma(poses: &[StaticPose]) -> f64 {
             n += 3;
         }
     }
-    if n == 0 { 0.03 } else { (sum / n as f64).sqrt() }
+    (n > 0 && sum > 0.0).then(|| (sum / n as f64).sqrt())
+}
+
+/// A low percentile (5 %) of the readings' scatter about the best
+/// rigid-body field (SPEC §2's twelve parameters) over the log, m/s²: the
+/// noise where no static pose shows it (moving, most samples also carry
+/// the clock term of SPEC §9, and some carry little of it).
+fn low_scatter(input: &std::path::Path, geometry: &GeometryFile, cal: &Calibration) -> anyhow::Result<f64> {
+    let g = geometry.geometry();
+    let lsq = abins_angular_rate::LeastSquares::builder(g)
+        .reading_sigma(1.0)
+        .build()
+        .context("the rigid-body fit (needs 12 or more independent elements)")?;
+    let mut reader = ArrayLogReader::open(input, geometry, ReaderOptions::for_geometry(geometry))?;
+    let mut v = Vec::new();
+    while let Some(mut s) = reader.next_sample()? {
+        cal.correct_readings(g, &mut s.readings_mps2)?;
+        if let Ok(Some(r)) = lsq.residual_scale(&s.readings_mps2) {
+            v.push(r);
+        }
+    }
+    if v.is_empty() {
+        bail!("{}: no sample to measure the readings' noise on", input.display());
+    }
+    let k = v.len() / 20;
+    Ok(*v.select_nth_unstable_by(k, f64::total_cmp).1)
 }
 
 /// Nominal internal sample rate of the chips, Hz (the MPU-9150's with its
@@ -488,13 +533,14 @@ fn dynamic_refinement(a: &Args, geometry: &GeometryFile, cal: &mut Calibration, 
         let st = t.stats();
         if t.is_empty() {
             println!("  clock phases from the accelerometers: no window with enough motion; no clock model");
-        }
-        println!(
-            "  clock phases from the accelerometers: {} windows fitted, the ages explain {:.0} % of the residual \
+        } else {
+            println!(
+                "  clock phases from the accelerometers: {} windows fitted, the ages explain {:.0} % of the residual \
              about the rigid-body field (median)",
-            st.fits,
-            100.0 * st.median_explained.unwrap_or(0.0)
-        );
+                st.fits,
+                100.0 * st.median_explained.unwrap_or(0.0)
+            );
+        }
     }
     let input = PassInput::load(&a.input, geometry, cal, clock_track.as_ref(), lag_samples)?;
     let mut best = PassSettings {

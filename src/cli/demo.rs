@@ -93,6 +93,7 @@ fn accelerometric(out_dir: &Path) -> anyhow::Result<()> {
             rate_hz: 1000.0,
             seed: 1,
             truth: true,
+            timing: None,
         };
         simulate_to(&spec, &log)?;
         let sigma = abins_sensor_model::white_noise_sigma(accel.noise_density_mps2_per_sqrt_hz, 1000.0)?.max(1e-4);

@@ -3,7 +3,7 @@
 //! and a report directory.
 
 use super::init::InitArgs;
-use super::simulate::SCENARIO_METADATA;
+use super::simulate::{SCENARIO_METADATA, TIMING_METADATA};
 use super::strapdown::{EarthArgs, RateArg};
 use crate::pipeline::{ChainErrors, Chains, SolverChoice, Step, build_rate_stage};
 use crate::report::{Comparison, ReportWriter, Row};
@@ -213,6 +213,10 @@ pub struct ClockSummary {
     median_explained: Option<f64>,
     /// Samples solved with the clock term (the others before acquisition).
     samples_with_ages: u64,
+    /// For a simulated log that embeds its sample timing: RMS error of the
+    /// tracked ages (wrapped into ± half a period, each sample's common part
+    /// removed), s.
+    age_error_rms_s: Option<f64>,
 }
 
 /// The chips' sample ages for each sample, from the accelerometers: a
@@ -508,6 +512,51 @@ fn embedded_truth(path: &Path) -> anyhow::Result<Option<Trajectory>> {
     Ok(Some(Trajectory::try_new(&scenario)?))
 }
 
+/// The sample timing a simulated log embeds (SPEC §9), to score the
+/// tracked ages against.
+fn embedded_timing(path: &Path) -> anyhow::Result<Option<crate::simulate::SampleTiming>> {
+    let summary = mcap_info(path)?;
+    let Some(meta) = summary.metadata.get(TIMING_METADATA) else {
+        return Ok(None);
+    };
+    let Some(text) = meta.get("toml") else {
+        bail!("{}: metadata `{TIMING_METADATA}` has no `toml` entry", path.display());
+    };
+    let timing = toml::from_str(text).with_context(|| format!("{}: embedded sample timing", path.display()))?;
+    Ok(Some(timing))
+}
+
+/// RMS difference between tracked and true sample ages, each wrapped into
+/// half an internal period either way (a phase error of a few thousandths
+/// of a cycle also puts that fraction of samples a whole period off, at
+/// the sawtooth's jump), the common part of each sample removed (it moves
+/// only the specific force at O).
+#[derive(Debug, Default)]
+struct AgeErrors {
+    sum_sq: f64,
+    count: u64,
+}
+
+impl AgeErrors {
+    fn add(&mut self, tracked: &[f64], truth: &[f64], periods_s: &[f64]) {
+        let d: Vec<f64> = tracked
+            .iter()
+            .zip(truth)
+            .zip(periods_s)
+            .map(|((a, b), p)| (a - b + 0.5 * p).rem_euclid(*p) - 0.5 * p)
+            .collect();
+        let mean = d.iter().sum::<f64>() / d.len().max(1) as f64;
+        for x in d {
+            self.sum_sq += (x - mean).powi(2);
+            self.count += 1;
+        }
+    }
+
+    fn rms(&self) -> Option<f64> {
+        (self.count > 0).then(|| (self.sum_sq / self.count as f64).sqrt())
+    }
+}
+
 /// Run the replay; returns the summary (also written to the report).
 pub fn replay(a: &Args) -> anyhow::Result<Summary> {
     if !(a.max_gap > 0.0 && a.max_gap.is_finite()) {
@@ -521,6 +570,8 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         (None, false) => bail!("{}: a CSV log needs --geometry FILE", a.input.display()),
     };
     let truth = if is_mcap { embedded_truth(&a.input)? } else { None };
+    let timing_truth = if is_mcap { embedded_timing(&a.input)? } else { None };
+    let mut age_errors = AgeErrors::default();
     let open_input = || -> anyhow::Result<Input> {
         Ok(if is_mcap {
             Input::Mcap(ArrayLogReader::open(&a.input, &geometry, ReaderOptions::for_geometry(&geometry))?)
@@ -655,6 +706,11 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         if let Some(wg) = &gyro_rate {
             bands.add(&w, wg, &s.readings, s.ages.as_deref());
         }
+        if let (Some(tracked), Some(timing)) = (&s.ages, &timing_truth) {
+            let true_ages: Vec<f64> = timing.clocks.iter().map(|c| c.age_s(t)).collect();
+            let periods: Vec<f64> = timing.clocks.iter().map(|c| 1.0 / c.rate_hz()).collect();
+            age_errors.add(tracked, &true_ages, &periods);
+        }
         if let Some(g) = &step.gyro {
             accel_vs_gyro.add(gyro_rate.map(|wg| (w - wg).norm()), &step.accel.difference(g));
         }
@@ -788,6 +844,7 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
                 rejected: st.rejected,
                 median_explained: st.median_explained,
                 samples_with_ages,
+                age_error_rms_s: age_errors.rms(),
             }
         }),
         elements: geometry.geometry().len(),

@@ -2,7 +2,7 @@
 //! (and a reference gyro), written as an MCAP log with truth topics.
 
 use super::errors::{accel_errors, gyro_errors};
-use crate::simulate::{SimSample, Simulation};
+use crate::simulate::{SampleTiming, SimSample, Simulation};
 use abins_replay::ros2::{AccelerometerArray, Header, Imu, NavSatFix, QuaternionStamped, TwistStamped};
 use abins_replay::{ChannelId, GeometryFile, McapOut};
 use abins_trajectory::{Scenario, Trajectory};
@@ -21,6 +21,9 @@ pub const TRUTH_ATTITUDE_TOPIC: &str = "/abins/truth/attitude";
 pub const TRUTH_VELOCITY_TOPIC: &str = "/abins/truth/velocity";
 /// Metadata record holding the scenario (so `replay` can compare against truth).
 pub const SCENARIO_METADATA: &str = "abins_scenario";
+/// Metadata record holding the chips' simulated sample timing (SPEC §9),
+/// where the log has one (`--timing`).
+pub const TIMING_METADATA: &str = "abins_timing";
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -50,6 +53,28 @@ pub struct Args {
     /// the reference gyro): no pose-truth topics, no embedded scenario.
     #[arg(long)]
     pub no_truth: bool,
+    /// The IMUs' sample clocks (SPEC §9): `mimu4444` (clocks within ±0.3 %
+    /// drawn from the seed, accelerometers 1.45 ms behind the gyros,
+    /// 1500 m/s³ of jerk from a 40–100 Hz vibration) or a TOML file of `clocks`,
+    /// `accel_delay_s`, `vibration_jerk_mps3`, `vibration_band_hz`.
+    #[arg(long, value_name = "mimu4444|FILE")]
+    pub timing: Option<String>,
+}
+
+/// The `--timing` choice for a geometry with `imus` IMUs.
+pub fn load_timing(choice: &str, imus: usize, seed: u64) -> anyhow::Result<SampleTiming> {
+    if imus == 0 {
+        anyhow::bail!("--timing models the IMUs' sample clocks: the geometry has no IMUs");
+    }
+    let timing = if choice == "mimu4444" {
+        SampleTiming::mimu4444_like(imus, seed)?
+    } else {
+        let text = std::fs::read_to_string(choice)
+            .with_context(|| format!("{choice}: neither `mimu4444` nor a readable timing file"))?;
+        toml::from_str(&text).with_context(|| format!("{choice}: not a timing file"))?
+    };
+    timing.validate(imus).with_context(|| format!("--timing {choice}"))?;
+    Ok(timing)
 }
 
 /// Load a scenario by name or from a TOML file.
@@ -102,11 +127,13 @@ fn write_sample(out: &mut McapOut, ch: &Channels, geometry: &GeometryFile, s: &S
         };
         out.write(c, t, &msg)?;
     }
-    for (c, array_from_sensor, first) in &ch.imus {
+    for (j, (c, array_from_sensor, first)) in ch.imus.iter().enumerate() {
         let v = &s.readings.values_mps2;
         let accel = Vector3::new(v[*first], v[first + 1], v[first + 2]);
-        // Each IMU's gyro reports the array's rate in its own axes.
-        let omega = array_from_sensor.transpose() * s.gyro.omega_ib_b;
+        // Each IMU's gyro reports the array's rate (at its own sample
+        // instant, with a timing) in its own axes.
+        let w_b = s.imu_gyros_b.as_ref().map_or(s.gyro.omega_ib_b, |g| g[j]);
+        let omega = array_from_sensor.transpose() * w_b;
         out.write(c, t, &imu_message(t, c.topic(), omega, accel))?;
     }
     out.write(&ch.truth_imu, t, &imu_message(t, "array", s.gyro.omega_ib_b, s.truth.f_b))?;
@@ -137,13 +164,18 @@ pub struct SimulationSpec<'a> {
     pub seed: u64,
     /// Pose-truth topics and the embedded scenario.
     pub truth: bool,
+    /// The IMUs' sample timing (SPEC §9), embedded as truth when `truth`.
+    pub timing: Option<&'a SampleTiming>,
 }
 
 /// Simulate into `path`; returns the number of samples written.
 pub fn simulate_to(spec: &SimulationSpec<'_>, path: &Path) -> anyhow::Result<u64> {
-    let SimulationSpec { scenario, geometry, accel, gyro, rate_hz, seed, truth } = *spec;
+    let SimulationSpec { scenario, geometry, accel, gyro, rate_hz, seed, truth, timing } = *spec;
     let traj = Trajectory::try_new(scenario).context("scenario")?;
-    let sim = Simulation::try_new(traj, geometry.geometry().clone(), accel, gyro, rate_hz, seed)?;
+    let mut sim = Simulation::try_new(traj, geometry.geometry().clone(), accel, gyro, rate_hz, seed)?;
+    if let Some(t) = timing {
+        sim = sim.with_timing(t.clone(), seed)?;
+    }
     let mut out = McapOut::create(path)?;
     let array = match geometry.array_topic() {
         Some(topic) => Some(out.channel::<AccelerometerArray>(topic)?),
@@ -171,6 +203,11 @@ pub fn simulate_to(spec: &SimulationSpec<'_>, path: &Path) -> anyhow::Result<u64
         meta.insert("rate_hz".to_owned(), rate_hz.to_string());
         meta.insert("seed".to_owned(), seed.to_string());
         out.metadata(SCENARIO_METADATA, meta)?;
+        if let Some(t) = timing {
+            let mut meta = BTreeMap::new();
+            meta.insert("toml".to_owned(), toml::to_string(t).context("the timing as TOML")?);
+            out.metadata(TIMING_METADATA, meta)?;
+        }
         Channels { pose: Some(pose), ..ch }
     } else {
         ch
@@ -190,6 +227,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let geometry = GeometryFile::load(&a.geometry)?;
     let accel = accel_errors(&a.errors)?;
     let gyro = gyro_errors(&a.gyro_errors)?;
+    let timing = match &a.timing {
+        Some(t) => Some(load_timing(t, geometry.imus().len(), a.seed)?),
+        None => None,
+    };
     let spec = SimulationSpec {
         scenario: &scenario,
         geometry: &geometry,
@@ -198,6 +239,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         rate_hz: a.rate,
         seed: a.seed,
         truth: !a.no_truth,
+        timing: timing.as_ref(),
     };
     let n = simulate_to(&spec, &a.out).with_context(|| format!("simulating into {}", a.out.display()))?;
     eprintln!("wrote {} ({n} array samples at {} Hz)", a.out.display(), a.rate);

@@ -36,5 +36,6 @@ pub use measurement::{ArrayKinematics, design_row, ideal_reading, ideal_readings
 pub use observability::{Observability, RankReport, observability};
 pub use refinement::{PositionOffsets, PositionRefinement};
 pub use simulator::{
-    ArrayReadings, ElementErrors, ErrorSpec, SensorArraySimulator, TriadErrorModel, white_noise_sigma,
+    ArrayReadings, ElementErrors, ErrorSpec, SensorArraySimulator, TranslationalVibration, TriadErrorModel,
+    white_noise_sigma,
 };

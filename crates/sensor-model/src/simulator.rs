@@ -398,8 +398,20 @@ impl SensorArraySimulator {
     /// Errors: `dt_s` not finite and positive, non-finite kinematics, or
     /// `out` not sized for this array (use [`ArrayReadings::new`]).
     pub fn step_into(&mut self, k: &ArrayKinematics, dt_s: f64, out: &mut ArrayReadings) -> Result<(), SensorError> {
-        check_positive("dt_s", dt_s)?;
         k.check_finite()?;
+        self.step_into_each(|_| k, dt_s, out)
+    }
+
+    /// [`Self::step_into`] with each element's own kinematics, `kinematics(i)`
+    /// for element `i`: for chips that sample the motion at their own
+    /// instants (SPEC §9). The random draws are those of `step_into`.
+    pub fn step_into_each<'k>(
+        &mut self,
+        kinematics: impl Fn(usize) -> &'k ArrayKinematics,
+        dt_s: f64,
+        out: &mut ArrayReadings,
+    ) -> Result<(), SensorError> {
+        check_positive("dt_s", dt_s)?;
         let n = self.nominal.len();
         for (what, got) in [("values_mps2", out.values_mps2.len()), ("saturated", out.saturated.len())] {
             if got != n {
@@ -407,6 +419,8 @@ impl SensorArraySimulator {
             }
         }
         for i in 0..n {
+            let k = kinematics(i);
+            k.check_finite()?;
             let el = &self.actual.elements()[i];
             let e = &self.errors[i];
             let clean = self.sensitivity[i].dot(&k.specific_force_at(&el.position_m)) + e.bias_mps2;
@@ -422,6 +436,68 @@ impl SensorArraySimulator {
         let mut out = ArrayReadings::new(self.nominal.len());
         self.step_into(k, dt_s, &mut out)?;
         Ok(out)
+    }
+}
+
+/// A broadband translational vibration of the array: a seeded sum of
+/// sinusoids, common to every element (a rigid translation, so it moves
+/// the specific force at O but not ω). Above the readout's Nyquist rate it
+/// is what a slow readout aliases into the chips' clock term (SPEC §9):
+/// its rate of change over a chip's internal period is the `v` there.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TranslationalVibration {
+    /// Per tone: amplitude vector (array frame, m/s²), frequency (Hz), phase (rad).
+    tones: Vec<(Vector3<f64>, f64, f64)>,
+}
+
+impl TranslationalVibration {
+    /// `tones` sinusoids with frequencies uniform in `band_hz`, random
+    /// directions and phases, scaled so that the RMS magnitude of the
+    /// specific force's rate of change (the jerk) is `jerk_rms_mps3`.
+    pub fn try_new(jerk_rms_mps3: f64, band_hz: (f64, f64), tones: usize, seed: u64) -> Result<Self, SensorError> {
+        check_non_negative("jerk_rms_mps3", jerk_rms_mps3)?;
+        check_positive("band_hz.0", band_hz.0)?;
+        if !(band_hz.1 > band_hz.0 && band_hz.1.is_finite()) || tones == 0 {
+            return Err(SensorError::InvalidParameter {
+                name: "band_hz.1",
+                value: band_hz.1,
+                reason: "must be finite and above band_hz.0, with at least one tone",
+            });
+        }
+        let mut rng = StdRng::seed_from_u64(seed);
+        // Each tone carries an equal share of the jerk's mean square:
+        // |A| (2π f) / √2 per tone, √tones of them.
+        let share = jerk_rms_mps3 * (2.0 / tones as f64).sqrt();
+        let tones = (0..tones)
+            .map(|_| {
+                let f = band_hz.0 + (band_hz.1 - band_hz.0) * rng.random::<f64>();
+                let dir = loop {
+                    let v = uniform_in_ball(&mut rng, 1.0);
+                    if v.norm() > 0.1 {
+                        break v.normalize();
+                    }
+                };
+                let phase = 2.0 * std::f64::consts::PI * rng.random::<f64>();
+                (dir * share / (2.0 * std::f64::consts::PI * f), f, phase)
+            })
+            .collect();
+        Ok(TranslationalVibration { tones })
+    }
+
+    /// The vibration's specific force at `t_s`, m/s² (array frame).
+    pub fn specific_force(&self, t_s: f64) -> Vector3<f64> {
+        self.tones.iter().map(|(a, f, p)| a * (2.0 * std::f64::consts::PI * f * t_s + p).sin()).sum()
+    }
+
+    /// Its rate of change at `t_s`, m/s³.
+    pub fn jerk(&self, t_s: f64) -> Vector3<f64> {
+        self.tones
+            .iter()
+            .map(|(a, f, p)| {
+                let w = 2.0 * std::f64::consts::PI * f;
+                a * (w * (w * t_s + p).cos())
+            })
+            .sum()
     }
 }
 
