@@ -107,24 +107,26 @@ impl LeastSquaresBuilder {
         for (j, dj) in d.iter().enumerate() {
             hs.column_mut(j).scale_mut(1.0 / dj);
         }
-        let svd = hs.svd(true, true);
-        let smax = svd.singular_values.max();
-        let rank = svd.singular_values.iter().filter(|&&s| s > RANK_TOL * smax).count();
+        // Householder QR (not nalgebra's SVD: on the cube of triads, whose
+        // equilibrated design has clustered singular values, it returns a
+        // decomposition 1 % off, and so a biased pseudo-inverse). The rank
+        // test takes the singular values from the eigenvalues of RᵀR.
+        let qr = hs.qr();
+        let (q, r) = (qr.q(), qr.r());
+        let eig = (r.transpose() * &r)
+            .try_symmetric_eigen(f64::EPSILON, 10_000)
+            .ok_or(SolverError::Singular { what: "eigenvalues of the design's Gram matrix" })?;
+        let singular: Vec<f64> = eig.eigenvalues.iter().map(|l| l.max(0.0).sqrt()).collect();
+        let smax = singular.iter().copied().fold(0.0, f64::max);
+        let rank = singular.iter().filter(|&&s| s > RANK_TOL * smax).count();
         if rank < N_X || n < N_X {
             return Err(SolverError::RankDeficient { rank, required: N_X });
         }
-        let (u, vt) = match (svd.u, svd.v_t) {
-            (Some(u), Some(vt)) => (u, vt),
-            _ => {
-                return Err(SolverError::Singular { what: "SVD of the design matrix" });
-            }
-        };
-        let sinv = DMatrix::from_diagonal(&svd.singular_values.map(|s| 1.0 / s));
+        let r_inv = r.try_inverse().ok_or(SolverError::Singular { what: "R of the design matrix" })?;
         let dinv = DMatrix::from_diagonal(&nalgebra::DVector::from_iterator(N_X, d.iter().map(|x| 1.0 / x)));
         let rinv_half = DMatrix::from_diagonal(&nalgebra::DVector::from_iterator(n, sig.iter().map(|s| 1.0 / s)));
-        let v = vt.transpose();
-        let pinv = &dinv * &v * &sinv * u.transpose() * rinv_half;
-        let cov_x = &dinv * &v * (&sinv * &sinv) * v.transpose() * &dinv;
+        let pinv = &dinv * &r_inv * q.transpose() * rinv_half;
+        let cov_x = &dinv * &r_inv * r_inv.transpose() * &dinv;
         let p_cols = (0..n).map(|i| Vector12::from_iterator(pinv.column(i).iter().copied())).collect();
         let cov_w = Matrix6::from_fn(|r, c| cov_x[(6 + r, 6 + c)]);
         let h_rows: Vec<Vector12> = (0..n).map(|i| Vector12::from_iterator(h.row(i).iter().copied())).collect();
@@ -454,6 +456,25 @@ mod tests {
         match LeastSquares::builder(&g).build() {
             Err(SolverError::RankDeficient { rank, required: 12 }) => assert!(rank < 12),
             other => panic!("unexpected {other:?}"),
+        }
+    }
+
+    /// nalgebra 0.34's SVD of the cube's equilibrated design is 1 % off (its
+    /// singular values cluster); the pseudo-inverse must still be exact.
+    #[test]
+    fn regress_exact_on_the_cube_of_triads() {
+        let g = ArrayGeometry::cube_corner_triads(0.02).unwrap();
+        let k = abins_sensor_model::ArrayKinematics {
+            f_o_b: Vector3::new(0.4, -1.0, -9.8),
+            omega_ib_b: Vector3::new(12.0, -20.0, 7.0),
+            epsilon_b: Vector3::new(300.0, 80.0, -150.0),
+        };
+        let mut a = vec![0.0; g.len()];
+        abins_sensor_model::ideal_readings(&g, &k, &mut a).unwrap();
+        let lsq = LeastSquares::builder(&g).reading_sigma(0.01).build().unwrap();
+        let x = lsq.solve_linear(&a).unwrap();
+        for (got, want) in x.iter().zip(abins_sensor_model::unknowns_of(&k)) {
+            assert!((got - want).abs() < 1e-9 * (1.0 + want.abs()), "{got} vs {want}");
         }
     }
 

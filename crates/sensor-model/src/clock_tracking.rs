@@ -510,29 +510,35 @@ fn complement_projector(positions: &[Vector3<f64>]) -> Result<(Vec<f64>, usize),
     if b.iter().any(|x| !x.is_finite()) {
         return Err(SensorError::InvalidParameter { name: "chip position", value: f64::NAN, reason: "must be finite" });
     }
-    // Columns scaled to unit norm so that the rank test does not depend on
-    // the array's size.
-    let mut bs = b.clone();
-    for mut c in bs.column_iter_mut() {
-        let norm = c.norm();
-        if norm > 0.0 {
-            c /= norm;
+    // An orthonormal basis of the columns by modified Gram–Schmidt, twice
+    // (not an SVD: nalgebra's is inaccurate when singular values cluster,
+    // as on a symmetric board); a column left with less than 1e-9 of its
+    // norm is dependent (coplanar chips: r_z is).
+    let mut basis: Vec<nalgebra::DVector<f64>> = Vec::new();
+    for j in 0..4 {
+        let col = b.column(j).into_owned();
+        let norm = col.norm();
+        if !(norm > 0.0) {
+            continue;
+        }
+        let mut v = col / norm;
+        for _ in 0..2 {
+            for q in &basis {
+                let c = q.dot(&v);
+                v -= q * c;
+            }
+        }
+        let left = v.norm();
+        if left > 1e-9 {
+            basis.push(v / left);
         }
     }
-    let svd =
-        bs.try_svd(true, false, 1e-14, 200).ok_or(SensorError::Numerical { what: "SVD of the chip positions" })?;
-    let u = svd.u.ok_or(SensorError::Numerical { what: "SVD of the chip positions" })?;
-    let smax = svd.singular_values.max();
+    let rank = basis.len();
     let mut proj = vec![0.0; n * n];
-    let mut rank = 0;
-    for (j, &s) in svd.singular_values.iter().enumerate() {
-        if s > 1e-9 * smax {
-            rank += 1;
-            let col = u.column(j);
-            for a in 0..n {
-                for b2 in 0..n {
-                    proj[a * n + b2] -= col[a] * col[b2];
-                }
+    for q in &basis {
+        for a in 0..n {
+            for b2 in 0..n {
+                proj[a * n + b2] -= q[a] * q[b2];
             }
         }
     }

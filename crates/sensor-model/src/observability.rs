@@ -72,13 +72,17 @@ pub fn observability(geometry: &ArrayGeometry) -> Result<Observability, SensorEr
 
 fn rank_report(m: DMatrix<f64>) -> Result<RankReport, SensorError> {
     let (rows, unknowns) = m.shape();
-    let svd = m
-        .try_svd(false, false, f64::EPSILON, 10_000)
-        .ok_or(SensorError::Numerical { what: "SVD of the design matrix did not converge" })?;
-    let mut singular_values: Vec<f64> = svd.singular_values.iter().copied().collect();
+    // Singular values from the eigenvalues of the Gram matrix (nalgebra's
+    // SVD is inaccurate when they cluster, as for symmetric arrays); they
+    // resolve a condition number to about 1e8, far past the solvers' 1e6.
+    let eig = (m.transpose() * &m)
+        .try_symmetric_eigen(f64::EPSILON, 10_000)
+        .ok_or(SensorError::Numerical { what: "eigenvalues of the design's Gram matrix did not converge" })?;
+    let mut singular_values: Vec<f64> = eig.eigenvalues.iter().map(|l| l.max(0.0).sqrt()).collect();
     singular_values.sort_by(|a, b| b.total_cmp(a));
     let s_max = singular_values.first().copied().unwrap_or(0.0);
-    let tol = rows.max(unknowns) as f64 * f64::EPSILON * s_max;
+    // √ε relative: what the Gram matrix resolves.
+    let tol = rows.max(unknowns) as f64 * f64::EPSILON.sqrt() * s_max;
     let rank = singular_values.iter().filter(|s| **s > tol).count();
     let condition_number = if rank == unknowns { s_max / singular_values[unknowns - 1] } else { f64::INFINITY };
     Ok(RankReport { unknowns, rank, condition_number, singular_values })
