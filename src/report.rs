@@ -133,9 +133,20 @@ impl ReportWriter {
             log,
             ag,
         ];
-        let line: Vec<String> =
-            values.iter().map(|v| if v.is_nan() { String::new() } else { format!("{v}") }).collect();
-        writeln!(self.csv.writer(), "{}", line.join(",")).with_context(|| format!("{}: write", self.dir.display()))?;
+        // Straight into the buffered file: no string per value or row.
+        let w = self.csv.writer();
+        let mut write_row = || -> std::io::Result<()> {
+            for (i, v) in values.iter().enumerate() {
+                if i > 0 {
+                    w.write_all(b",")?;
+                }
+                if !v.is_nan() {
+                    write!(w, "{v}")?;
+                }
+            }
+            w.write_all(b"\n")
+        };
+        write_row().with_context(|| format!("{}: write", self.dir.display()))?;
 
         // Plots: errors against time, and the track in local north/east metres.
         let origin = *self.origin.get_or_insert(r.truth.unwrap_or(r.accel));

@@ -1,6 +1,8 @@
 //! Per-sample throughput of the solvers (report as samples/s).
 
-use abins_angular_rate::{ClosedFormSixRadial, FixedLagSmoother, LeastSquares, RateSolver, Recursive};
+use abins_angular_rate::{
+    ClockNuisanceSpec, ClosedFormSixRadial, FixedLagSmoother, LeastSquares, MaximumLikelihood, RateSolver, Recursive,
+};
 use abins_sensor_model::ArrayGeometry;
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use nalgebra::Vector3;
@@ -79,6 +81,29 @@ fn bench_smoother(c: &mut Criterion, name: &str, smoother: FixedLagSmoother, dat
     });
 }
 
+/// The same, each sample with its chips' ages (SPEC §9): eight clocks
+/// like the MIMU4444's, read out every millisecond.
+fn bench_solver_aged<S: RateSolver + Clone>(c: &mut Criterion, name: &str, solver: S, data: &[f64]) {
+    let clocks = abins_sensor_model::draw_clocks(8, 1000.0, 3).unwrap();
+    let ages: Vec<f64> =
+        (0..BATCH).flat_map(|k| clocks.iter().map(move |c| c.age_s(k as f64 * 0.016))).collect();
+    let n = solver.reading_count();
+    let mut group = c.benchmark_group(name);
+    group.throughput(Throughput::Elements(BATCH as u64));
+    group.bench_function("batch", |b| {
+        b.iter_batched_ref(
+            || solver.clone(),
+            |s| {
+                for (a, t) in data.chunks_exact(n).zip(ages.chunks_exact(8)) {
+                    black_box(s.step_aged(black_box(a), t, DT).unwrap());
+                }
+            },
+            BatchSize::SmallInput,
+        )
+    });
+    group.finish();
+}
+
 fn benches(c: &mut Criterion) {
     let prior = Vector3::new(30.0, 0.0, 2.6);
     let g6 = ArrayGeometry::six_radial(0.1).unwrap();
@@ -101,6 +126,30 @@ fn benches(c: &mut Criterion) {
         Recursive::builder(&g24).with_initial_rate(prior).angular_accel_noise(3000.0).iterations(2).build().unwrap();
     bench_solver(c, "recursive_24_iter2", rec2, &d24);
     bench_sequential(c, &g24, &d24, prior);
+
+    // The chips' clock term (SPEC §9) as a per-sample nuisance, and the
+    // settings `abins calibrate` chose on the MIMU4444 (up to 20
+    // Gauss–Newton/Newton iterations, stopping on convergence).
+    let clock = ClockNuisanceSpec { sigma_v_mps3: None };
+    let lsq_c = LeastSquares::builder(&g24).with_initial_rate(prior).clock_nuisance(clock).build().unwrap();
+    bench_solver_aged(c, "least_squares_24_clock", lsq_c, &d24);
+    let rec_c = Recursive::builder(&g24)
+        .with_initial_rate(prior)
+        .angular_accel_noise(3000.0)
+        .clock_nuisance(clock)
+        .build()
+        .unwrap();
+    bench_solver_aged(c, "recursive_24_clock", rec_c, &d24);
+    let calibrated = |clock_on: bool| {
+        let b = Recursive::builder(&g24).with_initial_rate(prior).angular_accel_noise(3000.0).iterations(20);
+        if clock_on { b.clock_nuisance(clock) } else { b }.build().unwrap()
+    };
+    bench_solver(c, "recursive_24_iter20", calibrated(false), &d24);
+    bench_solver_aged(c, "recursive_24_iter20_clock", calibrated(true), &d24);
+    let ml = MaximumLikelihood::builder(&g24).with_initial_rate(prior).build().unwrap();
+    bench_solver(c, "maximum_likelihood_24", ml, &d24);
+    let ml_c = MaximumLikelihood::builder(&g24).with_initial_rate(prior).clock_nuisance(clock).build().unwrap();
+    bench_solver_aged(c, "maximum_likelihood_24_clock", ml_c, &d24);
 }
 
 /// The alternative the recursive estimator's docs compare against: the same

@@ -474,7 +474,7 @@ pub(crate) struct GaussNewtonStep {
 
 /// Gauss–Newton stops once a step's decrement is below this (a step of
 /// 1e-4 σ): further steps change nothing the covariance can see.
-pub(crate) const CONVERGED_DECREMENT: f64 = 1e-8;
+pub(crate) const CONVERGED_DECREMENT: f64 = 1e-6;
 
 impl FilterStep {
     /// The solution of a state `(ω, ε, w_O)` with covariance `p`.
