@@ -133,15 +133,19 @@ impl ReportWriter {
             log,
             ag,
         ];
-        // Straight into the buffered file: no string per value or row.
+        // Straight into the buffered file: no string per value or row, and
+        // serde_json's shortest round-trip float formatting (several times
+        // faster than `{}`; a third of replay's time went there).
         let w = self.csv.writer();
         let mut write_row = || -> std::io::Result<()> {
             for (i, v) in values.iter().enumerate() {
                 if i > 0 {
                     w.write_all(b",")?;
                 }
-                if !v.is_nan() {
-                    write!(w, "{v}")?;
+                if v.is_finite() {
+                    serde_json::to_writer(&mut *w, v)?;
+                } else if v.is_infinite() {
+                    w.write_all(if *v > 0.0 { b"inf" } else { b"-inf" })?;
                 }
             }
             w.write_all(b"\n")

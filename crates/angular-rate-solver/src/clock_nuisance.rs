@@ -56,10 +56,10 @@ struct ChipTerms {
     /// `K₀⁻¹ G_c`, for solvers that hold `K₀⁻¹` ([`ClockNuisance::with_inverse`]).
     g_solved: Option<Matrix12x3>,
     m: Matrix3<f64>,
-    /// `e_e / σ_e²` for the chip's elements.
-    weighted_axes: Vec<Vector3<f64>>,
-    /// `e_e` for the chip's elements.
-    axes: Vec<Vector3<f64>>,
+    /// Columns `e_e / σ_e²` of the chip's three elements.
+    weighted_axes: Matrix3<f64>,
+    /// Columns `e_e` of the chip's three elements.
+    axes: Matrix3<f64>,
 }
 
 /// What the clock term adds to one sample's normal equations.
@@ -69,10 +69,8 @@ pub(crate) struct SampleNuisance {
     pub c: Matrix12x3,
     /// `K₀⁻¹ C`, where the solver gave `K₀⁻¹`.
     pub q: Option<Matrix12x3>,
-    /// `S`.
+    /// `S` (invertible: some age is non-zero and every `M_c` is).
     pub s: Matrix3<f64>,
-    /// `S⁻¹`.
-    pub s_inv: Matrix3<f64>,
     /// `b = Uᵀ R₀⁻¹ A`.
     pub b: Vector3<f64>,
 }
@@ -105,15 +103,15 @@ impl ClockNuisance {
             .map(|t| {
                 let mut g = Matrix12x3::zeros();
                 let mut m = Matrix3::zeros();
-                let mut weighted_axes = Vec::with_capacity(3);
-                let mut axes = Vec::with_capacity(3);
-                for e in t.element_range() {
+                let mut weighted_axes = Matrix3::zeros();
+                let mut axes = Matrix3::zeros();
+                for (k, e) in t.element_range().enumerate() {
                     let axis = geometry.elements()[e].axis;
                     let w = 1.0 / (sigmas[e] * sigmas[e]);
                     g += rows[e] * axis.transpose() * w;
                     m += axis * axis.transpose() * w;
-                    weighted_axes.push(axis * w);
-                    axes.push(axis);
+                    weighted_axes.set_column(k, &(axis * w));
+                    axes.set_column(k, &axis);
                 }
                 ChipTerms { elements: t.element_range(), g, g_solved: None, m, weighted_axes, axes }
             })
@@ -136,7 +134,7 @@ impl ClockNuisance {
             .iter()
             .zip(ages_s)
             .find(|(c, _)| c.elements.contains(&element))
-            .map_or(0.0, |(c, &t)| t * c.axes[element - c.elements.start].dot(u))
+            .map_or(0.0, |(c, &t)| t * c.axes.column(element - c.elements.start).dot(u))
     }
 
     /// The sample's terms for ages `ages_s` (one per chip, checked) and
@@ -154,42 +152,45 @@ impl ClockNuisance {
             let (index, &value) = ages_s.iter().enumerate().find(|(_, t)| !(t.abs() <= MAX_AGE_S)).unwrap_or((0, &0.0));
             return Err(SolverError::AgeOutOfRange { index, value, limit: MAX_AGE_S });
         }
+        if ages_s.iter().all(|&t| t == 0.0) {
+            return Ok(None);
+        }
         let mut c = Matrix12x3::zeros();
-        let mut q = self.chips.first().and_then(|c| c.g_solved).map(|_| Matrix12x3::zeros());
         let mut s = Matrix3::identity() * self.inv_var_v;
         let mut b = Vector3::zeros();
         for (ch, &t) in self.chips.iter().zip(ages_s) {
-            if t == 0.0 {
-                continue;
-            }
-            c += ch.g * t;
-            if let (Some(q), Some(gs)) = (&mut q, &ch.g_solved) {
-                *q += gs * t;
-            }
-            s += ch.m * (t * t);
-            for (w, &ae) in ch.weighted_axes.iter().zip(&a[ch.elements.clone()]) {
-                b += w * (t * ae);
-            }
+            add_scaled(c.as_mut_slice(), t, ch.g.as_slice());
+            add_scaled(s.as_mut_slice(), t * t, ch.m.as_slice());
+            let e0 = ch.elements.start;
+            b += ch.weighted_axes * (Vector3::new(a[e0], a[e0 + 1], a[e0 + 2]) * t);
         }
-        // All ages zero and v free: no direction to project out.
-        let Some(s_inv) = s.try_inverse().filter(|m| m.iter().all(|x| x.is_finite())) else {
-            return Ok(None);
-        };
-        Ok(Some(SampleNuisance { c, q, s, s_inv, b }))
+        let q = self.chips.first().and_then(|c| c.g_solved).map(|_| {
+            let mut q = Matrix12x3::zeros();
+            for (ch, &t) in self.chips.iter().zip(ages_s) {
+                if let Some(gs) = &ch.g_solved {
+                    add_scaled(q.as_mut_slice(), t, gs.as_slice());
+                }
+            }
+            q
+        });
+        Ok(Some(SampleNuisance { c, q, s, b }))
+    }
+}
+
+/// `out += t · x`, element-wise.
+#[inline(always)]
+fn add_scaled(out: &mut [f64], t: f64, x: &[f64]) {
+    for (o, x) in out.iter_mut().zip(x) {
+        *o += t * x;
     }
 }
 
 impl SampleNuisance {
-    /// `K₀ − C S⁻¹ Cᵀ`.
+    /// `K₀ − C S⁻¹ Cᵀ` and `z₀ − C S⁻¹ b` (`None` if `S` does not invert).
     #[inline]
-    pub(crate) fn reduce_information(&self, k0: &SMatrix<f64, 12, 12>) -> SMatrix<f64, 12, 12> {
-        let cs = self.c * self.s_inv;
-        k0 - cs * self.c.transpose()
-    }
-
-    /// `z₀ − C S⁻¹ b`.
-    #[inline]
-    pub(crate) fn reduce_projection(&self, z0: &Vector12) -> Vector12 {
-        z0 - self.c * (self.s_inv * self.b)
+    pub(crate) fn reduce(&self, k0: &SMatrix<f64, 12, 12>, z0: &Vector12) -> Option<(SMatrix<f64, 12, 12>, Vector12)> {
+        let s_inv = self.s.try_inverse().filter(|m| m.iter().all(|x| x.is_finite()))?;
+        let cs = self.c * s_inv;
+        Some((k0 - cs * self.c.transpose(), z0 - cs * self.b))
     }
 }

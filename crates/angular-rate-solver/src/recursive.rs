@@ -335,10 +335,10 @@ impl Recursive {
         match (ages_s, &self.nuisance) {
             (None, _) => Ok((self.k, z0)),
             (Some(_), None) => Err(SolverError::NoClockModel),
-            (Some(a), Some(nu)) => Ok(match nu.sample(a, readings)? {
-                Some(sn) => (sn.reduce_information(&self.k), sn.reduce_projection(&z0)),
-                None => (self.k, z0),
-            }),
+            (Some(a), Some(nu)) => match nu.sample(a, readings)? {
+                Some(sn) => sn.reduce(&self.k, &z0).ok_or(SolverError::Singular { what: "clock nuisance (S)" }),
+                None => Ok((self.k, z0)),
+            },
         }
     }
 

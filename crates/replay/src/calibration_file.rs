@@ -102,6 +102,32 @@ mod tests {
         c.triads[0].element_offsets_m = Some([[0.0, 2e-4, 0.0], [1e-4, 0.0, 0.0], [6e-4, 6.5e-4, 1e-4]]);
         save_calibration(&p, &c, None).unwrap();
         assert_eq!(load_calibration(&p, 2).unwrap(), c);
+        // So do the clocks, the estimator settings and the per-element noise.
+        c.clock = Some(abins_sensor_model::ClockCalibration {
+            reference_epoch_s: 1.6e9,
+            readout_period_s: 0.016,
+            disagreement_explained: 0.61,
+            chips: vec![abins_sensor_model::SampleClock::try_new(1000.0, -2.5e-3, 0.67).unwrap(); 2],
+        });
+        c.estimator = Some(abins_sensor_model::EstimatorSettings {
+            rest_sigma_mps2: 0.047,
+            dynamic_sigma_mps2: 0.23,
+            reading_sigma_mps2: 0.047,
+            angular_accel_noise: 2000.0,
+            iterations: 20,
+            smooth_lag_samples: 32,
+            clock_model: true,
+        });
+        c.triads[1].reading_sigma_scale = Some([0.8, 0.9, 1.3]);
+        save_calibration(&p, &c, None).unwrap();
+        assert_eq!(load_calibration(&p, 2).unwrap(), c);
+        let text = std::fs::read_to_string(&p).unwrap();
+        std::fs::write(&p, text.replace("iterations = 20", "iterations = 0")).unwrap();
+        let msg = load_calibration(&p, 2).unwrap_err().to_string();
+        assert!(msg.contains("estimator.iterations"), "{msg}");
+        std::fs::write(&p, text.replace("frequency_offset = -0.0025", "frequency_offset = -0.5")).unwrap();
+        assert!(load_calibration(&p, 2).is_err());
+        save_calibration(&p, &c, None).unwrap();
         let text = std::fs::read_to_string(&p).unwrap().replace("0.00139", "0.5");
         std::fs::write(&p, text).unwrap();
         assert!(load_calibration(&p, 2).unwrap_err().to_string().contains("accel_delay_s"));

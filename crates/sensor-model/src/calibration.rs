@@ -837,11 +837,12 @@ pub struct EstimatorSettings {
     /// (with the clock term where modelled), median over the fast samples,
     /// m/s².
     pub dynamic_sigma_mps2: f64,
-    /// The σ the estimator assumes, m/s² (maximum likelihood over the
-    /// innovations, jointly with the process noise).
+    /// The σ the estimator assumes, m/s² (the rest σ, or what calibrate's
+    /// tuning against the gyros chose where that did better on held-out
+    /// blocks of the log).
     pub reading_sigma_mps2: f64,
-    /// Spectral density of the angular jerk driving ε, rad/s²/√s (the
-    /// same maximum likelihood).
+    /// Spectral density of the angular jerk driving ε, rad/s²/√s (chosen
+    /// by the same tuning).
     pub angular_accel_noise: f64,
     /// Gauss–Newton iterations per sample.
     pub iterations: usize,
