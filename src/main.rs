@@ -17,6 +17,11 @@ fn main() -> std::process::ExitCode {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
     let args = cli::Cli::parse();
+    // SIGINT, SIGTERM, SIGHUP: remove the run's temporary outputs, exit non-zero.
+    if let Err(e) = abins_replay::output::install_signal_cleanup() {
+        eprintln!("abins: error: {e}");
+        return std::process::ExitCode::FAILURE;
+    }
     match cli::run(args) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

@@ -283,7 +283,7 @@ pub struct Chains {
     rate: RateStage,
     accel_ins: Strapdown,
     gyro_ins: Option<Strapdown>,
-    last_time_s: Option<f64>,
+    last_stamp_ns: Option<i64>,
     nominal_dt_s: f64,
     /// Times of the samples pushed and not yet advanced, oldest first.
     pending_times_s: VecDeque<f64>,
@@ -312,7 +312,7 @@ impl Chains {
             rate,
             accel_ins,
             gyro_ins,
-            last_time_s: None,
+            last_stamp_ns: None,
             nominal_dt_s,
             pending_times_s: VecDeque::new(),
             accel_delay_s: None,
@@ -329,11 +329,12 @@ impl Chains {
     }
 
     /// One array sample into the rate stage: `readings` in geometry order
-    /// (m/s²).
-    pub fn push(&mut self, time_s: f64, readings: &[f64], ages_s: Option<&[f64]>) -> anyhow::Result<()> {
-        let dt = self.last_time_s.map_or(self.nominal_dt_s, |t| time_s - t);
+    /// (m/s²), stamped `time_s` (the navigation's time) and `stamp_ns` (the
+    /// same, exact: the rate stage's interval comes from it).
+    pub fn push(&mut self, time_s: f64, stamp_ns: i64, readings: &[f64], ages_s: Option<&[f64]>) -> anyhow::Result<()> {
+        let dt = self.last_stamp_ns.map_or(self.nominal_dt_s, |t| (stamp_ns - t) as f64 * 1e-9);
         self.rate.push(readings, ages_s, dt).with_context(|| format!("angular-rate solver at t = {time_s} s"))?;
-        self.last_time_s = Some(time_s);
+        self.last_stamp_ns = Some(stamp_ns);
         self.pending_times_s.push_back(time_s);
         Ok(())
     }

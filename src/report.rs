@@ -4,12 +4,12 @@
 
 use crate::pipeline::ChainErrors;
 use abins_navigation::NavState;
-use abins_replay::AtomicFile;
+use abins_replay::{Staged, StagedDir};
 use abins_report::{Chart, Mark, Series};
 use anyhow::Context;
 use serde::Serialize;
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// At most this many points per plotted series (then every other one is dropped).
 const MAX_PLOT_POINTS: usize = 4000;
@@ -59,9 +59,13 @@ pub struct Row {
 }
 
 /// Collects rows and writes the report directory.
+///
+/// The directory is built under a temporary name next to its final one and
+/// swapped in when the run commits its outputs (`abins_replay::output`):
+/// a failed run leaves no report, a new report no stale file of an old one.
 pub struct ReportWriter {
-    dir: PathBuf,
-    csv: AtomicFile,
+    dir: StagedDir,
+    csv: std::io::BufWriter<std::fs::File>,
     origin: Option<NavState>,
     /// Time of the first row: plots run from 0 (log stamps are often epoch
     /// times, whose tick labels would all read the same).
@@ -82,13 +86,12 @@ horiz_err_vs_gyro_m,horiz_err_vs_truth_m,vert_err_vs_gyro_m,vert_err_vs_truth_m,
 lat_accel,lon_accel,alt_accel,lat_gyro,lon_gyro,alt_gyro";
 
 impl ReportWriter {
-    /// Create `dir` (if needed) and start `timeseries.csv` in it.
+    /// Stage the report directory `dir` and start `timeseries.csv` in it.
     pub fn create(dir: &Path) -> anyhow::Result<Self> {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("{}: cannot create the report directory", dir.display()))?;
-        let mut csv = AtomicFile::create(&dir.join("timeseries.csv"))?;
-        writeln!(csv.writer(), "{CSV_HEADER}").with_context(|| format!("{}: write", dir.display()))?;
-        Ok(ReportWriter { dir: dir.to_owned(), csv, origin: None, t0_s: None, plots: Default::default() })
+        let staged = StagedDir::create(dir)?;
+        let mut csv = staged.create_file("timeseries.csv")?;
+        writeln!(csv, "{CSV_HEADER}").with_context(|| format!("{}: write", dir.display()))?;
+        Ok(ReportWriter { dir: staged, csv, origin: None, t0_s: None, plots: Default::default() })
     }
 
     /// Add one sample.
@@ -136,7 +139,7 @@ impl ReportWriter {
         // Straight into the buffered file: no string per value or row, and
         // serde_json's shortest round-trip float formatting (several times
         // faster than `{}`; a third of replay's time went there).
-        let w = self.csv.writer();
+        let w = &mut self.csv;
         let mut write_row = || -> std::io::Result<()> {
             for (i, v) in values.iter().enumerate() {
                 if i > 0 {
@@ -150,7 +153,7 @@ impl ReportWriter {
             }
             w.write_all(b"\n")
         };
-        write_row().with_context(|| format!("{}: write", self.dir.display()))?;
+        write_row().with_context(|| format!("{}: write", self.dir.final_path().display()))?;
 
         // Plots: errors against time, and the track in local north/east metres.
         let origin = *self.origin.get_or_insert(r.truth.unwrap_or(r.accel));
@@ -188,13 +191,14 @@ impl ReportWriter {
         Ok(())
     }
 
-    /// Write `summary.json` and the plots, and complete the CSV.
-    pub fn finish(self, summary: &impl Serialize) -> anyhow::Result<()> {
+    /// Complete the CSV, write `summary.json` and the plots; the report
+    /// appears when the returned [`Staged`] is committed.
+    pub fn finish(mut self, summary: &impl Serialize) -> anyhow::Result<Staged> {
+        let write_err = |dir: &StagedDir| format!("{}: write", dir.final_path().display());
+        self.csv.flush().with_context(|| write_err(&self.dir))?;
         let json = serde_json::to_string_pretty(summary).context("summary to JSON")?;
-        let mut f = AtomicFile::create(&self.dir.join("summary.json"))?;
-        f.writer().write_all(json.as_bytes()).with_context(|| format!("{}: write", self.dir.display()))?;
-        f.commit()?;
-        self.csv.commit()?;
+        let mut f = self.dir.create_file("summary.json")?;
+        f.write_all(json.as_bytes()).and_then(|_| f.flush()).with_context(|| write_err(&self.dir))?;
         let series = |name: &str, t: &Thinned| Series { name: name.into(), points: t.points.clone(), mark: Mark::Line };
         let p = &self.plots;
         let charts = [
@@ -236,7 +240,7 @@ impl ReportWriter {
                 series: s,
                 ..Default::default()
             };
-            chart.write_png(&self.dir.join(file), 1000, 560)?;
+            chart.write_png(&self.dir.path_of(file), 1000, 560)?;
         }
         // The accelerometric rate against the gyros: over time, and the
         // relative error against the rate (the real-array evaluation).
@@ -248,7 +252,7 @@ impl ReportWriter {
                 series: vec![series("accelerometric", &p[11]), series("gyro", &p[12])],
                 ..Default::default()
             };
-            chart.write_png(&self.dir.join("rate.png"), 1000, 560)?;
+            chart.write_png(&self.dir.path_of("rate.png"), 1000, 560)?;
         }
         if !p[13].points.is_empty() {
             let chart = Chart {
@@ -259,7 +263,7 @@ impl ReportWriter {
                 series: vec![Series { name: "samples".into(), points: p[13].points.clone(), mark: Mark::Dots }],
                 ..Default::default()
             };
-            chart.write_png(&self.dir.join("rate_error_vs_rate.png"), 1000, 560)?;
+            chart.write_png(&self.dir.path_of("rate_error_vs_rate.png"), 1000, 560)?;
         }
         let track: Vec<Series> = [(8, "accelerometric"), (9, "gyro-based"), (10, "truth")]
             .iter()
@@ -273,8 +277,8 @@ impl ReportWriter {
             series: track,
             ..Default::default()
         };
-        chart.write_png(&self.dir.join("trajectory.png"), 900, 800)?;
-        Ok(())
+        chart.write_png(&self.dir.path_of("trajectory.png"), 900, 800)?;
+        Ok(self.dir.stage()?)
     }
 }
 

@@ -11,7 +11,7 @@ use abins_sensor_model::{
 };
 use anyhow::{Context, bail};
 use nalgebra::Vector3;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -48,6 +48,9 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
+    let inputs: Vec<&Path> =
+        [Some(&a.input), a.geometry.as_ref()].into_iter().flatten().map(PathBuf::as_path).collect();
+    abins_replay::refuse_clobbering(&inputs, &[&a.out], &[])?;
     let geometry = match &a.geometry {
         Some(g) => GeometryFile::load(g)?,
         None => abins_replay::geometry_from_mcap(&a.input)?

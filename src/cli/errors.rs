@@ -10,7 +10,11 @@ pub fn accel_errors(choice: &str) -> anyhow::Result<ErrorSpec> {
         "mems" => ErrorSpec::realistic(),
         "navigation" => ErrorSpec::navigation_grade(),
         path => {
-            let text = std::fs::read_to_string(path).with_context(|| format!("{path}: cannot read the error spec"))?;
+            let text = abins_replay::bounded::read_text(
+                std::path::Path::new(path),
+                abins_replay::bounded::MAX_CONFIG_BYTES,
+                "an accelerometer error spec",
+            )?;
             let spec: ErrorSpec =
                 toml::from_str(&text).with_context(|| format!("{path}: not an accelerometer error spec"))?;
             spec.validate().with_context(|| format!("{path}: invalid accelerometer error spec"))?;
@@ -26,8 +30,11 @@ pub fn gyro_errors(choice: &str) -> anyhow::Result<GyroErrorSpec> {
         "mems" => GyroErrorSpec::realistic(),
         "navigation" => GyroErrorSpec::navigation_grade(),
         path => {
-            let text =
-                std::fs::read_to_string(path).with_context(|| format!("{path}: cannot read the gyro error spec"))?;
+            let text = abins_replay::bounded::read_text(
+                std::path::Path::new(path),
+                abins_replay::bounded::MAX_CONFIG_BYTES,
+                "a gyro error spec",
+            )?;
             let spec: GyroErrorSpec =
                 toml::from_str(&text).with_context(|| format!("{path}: not a gyro error spec"))?;
             spec.validate().with_context(|| format!("{path}: invalid gyro error spec"))?;

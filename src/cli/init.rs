@@ -88,7 +88,8 @@ impl InitArgs {
     pub fn resolve(&self) -> anyhow::Result<Initial> {
         let file = match &self.init {
             Some(p) => {
-                let text = std::fs::read_to_string(p).with_context(|| format!("{}: cannot read", p.display()))?;
+                let text =
+                    abins_replay::bounded::read_text(p, abins_replay::bounded::MAX_CONFIG_BYTES, "an init file")?;
                 toml::from_str::<InitFile>(&text).with_context(|| format!("{}: not a valid init file", p.display()))?
             }
             None => InitFile::default(),

@@ -364,7 +364,10 @@ pub struct Gaps {
 /// One array sample from either input format.
 #[derive(Default)]
 struct Sample {
+    /// The stamp, s (absolute; for truth look-ups and messages).
     time_s: f64,
+    /// The same stamp, ns, exact: output stamps, intervals and gaps.
+    stamp_ns: i64,
     /// The chips' sample ages, where the clock model gave them.
     ages: Option<Vec<f64>>,
     readings: Vec<f64>,
@@ -406,6 +409,7 @@ impl Input {
                     return Ok(false);
                 }
                 s.time_s = a.time_s;
+                s.stamp_ns = a.stamp_ns;
                 s.gyro_b = a.gyro_truth_b;
                 s.gyro_saturated = a.gyro_saturated;
                 s.accel_saturated = a.saturated.contains(&true);
@@ -415,6 +419,7 @@ impl Input {
                 Some(row) => {
                     *s = Sample {
                         time_s: row.time_s,
+                        stamp_ns: row.stamp_ns,
                         ages: None,
                         readings: row.readings_mps2,
                         gyro_b: row.gyro_b,
@@ -470,32 +475,48 @@ impl Outputs {
         })
     }
 
-    fn nav(&mut self, gyro: bool, t: f64, s: &NavState) -> anyhow::Result<()> {
+    /// Write `msg` with log time `stamp_ns` (refused before 1970).
+    fn put<M: abins_replay::ros2::RosMessage>(
+        mcap: &mut McapOut,
+        channel: &ChannelId<M>,
+        stamp_ns: i64,
+        msg: &M,
+    ) -> anyhow::Result<()> {
+        let log_time = u64::try_from(stamp_ns)
+            .map_err(|_| anyhow::anyhow!("stamp {stamp_ns} ns is before 1970: an MCAP log time cannot hold it"))?;
+        Ok(mcap.write_ns(channel, log_time, msg)?)
+    }
+
+    fn nav(&mut self, gyro: bool, ns: i64, s: &NavState) -> anyhow::Result<()> {
         let (a, f, v) = if gyro {
             (&self.gyro_attitude, &self.gyro_fix, &self.gyro_velocity)
         } else {
             (&self.attitude, &self.fix, &self.velocity)
         };
         let fix = NavSatFix {
-            header: Header::at(t, "wgs84"),
+            header: header_ns(ns, "wgs84")?,
             latitude: s.lat_rad.to_degrees(),
             longitude: s.lon_rad.to_degrees(),
             altitude: s.alt_m,
             ..Default::default()
         };
-        self.mcap.write(a, t, &QuaternionStamped { header: Header::at(t, "ned"), quaternion: *s.q_nb.quaternion() })?;
-        self.mcap.write(f, t, &fix)?;
-        self.mcap.write(
-            v,
-            t,
-            &TwistStamped { header: Header::at(t, "ned"), linear: s.v_n, angular: Vector3::zeros() },
-        )?;
-        Ok(())
+        let q = QuaternionStamped { header: header_ns(ns, "ned")?, quaternion: *s.q_nb.quaternion() };
+        Self::put(&mut self.mcap, a, ns, &q)?;
+        Self::put(&mut self.mcap, f, ns, &fix)?;
+        let twist = TwistStamped { header: header_ns(ns, "ned")?, linear: s.v_n, angular: Vector3::zeros() };
+        Self::put(&mut self.mcap, v, ns, &twist)
     }
 }
 
-fn vec3(t: f64, frame: &str, v: Vector3<f64>) -> Vector3Stamped {
-    Vector3Stamped { header: Header::at(t, frame), vector: v }
+/// A header stamped `ns` exactly.
+fn header_ns(ns: i64, frame: &str) -> anyhow::Result<Header> {
+    let stamp = abins_replay::ros2::Time::from_nanos(ns)
+        .ok_or_else(|| anyhow::anyhow!("stamp {ns} ns does not fit builtin_interfaces/Time (int32 seconds)"))?;
+    Ok(Header { stamp, frame_id: frame.to_owned() })
+}
+
+fn vec3(ns: i64, frame: &str, v: Vector3<f64>) -> anyhow::Result<Vector3Stamped> {
+    Ok(Vector3Stamped { header: header_ns(ns, frame)?, vector: v })
 }
 
 /// The scenario a simulated log embeds, for comparing against truth.
@@ -562,6 +583,13 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
     if !(a.max_gap > 0.0 && a.max_gap.is_finite()) {
         bail!("--max-gap must be a positive number of seconds, got {}", a.max_gap);
     }
+    // Before anything is opened for writing: no output may be an input.
+    let inputs: Vec<&Path> = [Some(&a.input), a.geometry.as_ref(), a.calibration.as_ref(), a.init.init.as_ref()]
+        .into_iter()
+        .flatten()
+        .map(PathBuf::as_path)
+        .collect();
+    abins_replay::refuse_clobbering(&inputs, a.out.as_deref().as_slice(), a.report.as_deref().as_slice())?;
     let is_mcap = a.input.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
     let geometry = match (&a.geometry, is_mcap) {
         (Some(g), _) => GeometryFile::load(g)?,
@@ -687,6 +715,10 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
     let mut shortest_dt = f64::INFINITY;
     let first_time_s = first.time_s;
     let mut last_time_s = first.time_s;
+    let mut last_stamp_ns = first.stamp_ns;
+    // Compared in integer nanoseconds: a 60.000000000 s gap is not longer
+    // than --max-gap 60.
+    let max_gap_ns = (a.max_gap * 1e9).round() as i64;
     // Everything done with a sample once its solution is out of the rate
     // stage (at once for a solver, `--smooth` samples later for the smoother).
     let mut consume = |s: &Sample, step: &Step| -> anyhow::Result<()> {
@@ -721,17 +753,20 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
             }
         }
         if let Some(o) = &mut out {
-            o.mcap.write(&o.rate, t, &vec3(t, "array", w))?;
-            o.mcap.write(&o.force, t, &vec3(t, "array", step.solution.f_o_b))?;
-            o.nav(false, t, &step.accel)?;
+            // Stamped exactly as the input sample (integer nanoseconds).
+            let ns = s.stamp_ns;
+            Outputs::put(&mut o.mcap, &o.rate, ns, &vec3(ns, "array", w)?)?;
+            Outputs::put(&mut o.mcap, &o.force, ns, &vec3(ns, "array", step.solution.f_o_b)?)?;
+            o.nav(false, ns, &step.accel)?;
             if let Some(g) = &step.gyro {
-                o.nav(true, t, g)?;
+                o.nav(true, ns, g)?;
                 let d = step.accel.difference(g);
                 if let Some(wg) = s.gyro_b {
-                    o.mcap.write(&o.err_rate, t, &vec3(t, "array", w - wg))?;
+                    Outputs::put(&mut o.mcap, &o.err_rate, ns, &vec3(ns, "array", w - wg)?)?;
                 }
-                o.mcap.write(&o.err_attitude, t, &vec3(t, "ned", d.attitude_n_rad))?;
-                o.mcap.write(&o.err_position, t, &vec3(t, "ned", Vector3::new(d.north_m, d.east_m, d.down_m)))?;
+                Outputs::put(&mut o.mcap, &o.err_attitude, ns, &vec3(ns, "ned", d.attitude_n_rad)?)?;
+                let dp = Vector3::new(d.north_m, d.east_m, d.down_m);
+                Outputs::put(&mut o.mcap, &o.err_position, ns, &vec3(ns, "ned", dp)?)?;
             }
         }
         if let Some(r) = &mut report {
@@ -755,9 +790,10 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
     let mut reader_buf = None;
     loop {
         if samples_read > 0 {
-            let dt = s.time_s - last_time_s;
+            let dt_ns = s.stamp_ns - last_stamp_ns;
+            let dt = dt_ns as f64 * 1e-9;
             shortest_dt = shortest_dt.min(dt);
-            if dt > a.max_gap {
+            if dt_ns > max_gap_ns {
                 bail!(
                     "{}: {dt} s gap before t = {} s is longer than --max-gap {} s: the chains cannot \
                      integrate across it; split the log there or raise --max-gap",
@@ -785,9 +821,10 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
             correct(&mut s)?;
         }
         last_time_s = s.time_s;
+        last_stamp_ns = s.stamp_ns;
         match &mut clock_stage {
             None => {
-                chains.push(s.time_s, &s.readings, None)?;
+                chains.push(s.time_s, s.stamp_ns, &s.readings, None)?;
                 pending.push_back(s);
                 consume_ready(&mut chains, &mut pending, &mut spare, &mut consume)?;
             }
@@ -796,7 +833,7 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
                 // A direct solver holds one solution: consume after each push.
                 while let Some((mut s, ages)) = c.pop() {
                     samples_with_ages += u64::from(ages.is_some());
-                    chains.push(s.time_s, &s.readings, ages.as_deref())?;
+                    chains.push(s.time_s, s.stamp_ns, &s.readings, ages.as_deref())?;
                     s.ages = ages;
                     pending.push_back(s);
                     consume_ready(&mut chains, &mut pending, &mut spare, &mut consume)?;
@@ -815,7 +852,7 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         c.finish();
         while let Some((mut s, ages)) = c.pop() {
             samples_with_ages += u64::from(ages.is_some());
-            chains.push(s.time_s, &s.readings, ages.as_deref())?;
+            chains.push(s.time_s, s.stamp_ns, &s.readings, ages.as_deref())?;
             s.ages = ages;
             pending.push_back(s);
             consume_ready(&mut chains, &mut pending, &mut spare, &mut consume)?;
@@ -828,6 +865,22 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
     }
     progress.set_position(samples_read);
     progress.finish_and_clear();
+    if samples_read < 2 {
+        let why = input.stats().map(|st| format!(" (skipped: {:?})", st.skipped)).unwrap_or_default();
+        bail!("{}: only {samples_read} usable array sample: nothing to integrate{why}", a.input.display());
+    }
+    if let Some(st) = input.stats() {
+        let skipped: u64 = st.skipped.values().sum();
+        if skipped as f64 > 1e-3 * st.messages_read.max(1) as f64 {
+            eprintln!(
+                "warning: {}: {skipped} of {} messages or samples skipped ({:.2} %): {:?}",
+                a.input.display(),
+                st.messages_read,
+                100.0 * skipped as f64 / st.messages_read.max(1) as f64,
+                st.skipped
+            );
+        }
+    }
     let has_gyro = accel_vs_gyro.attitude_deg.count > 0;
     let summary = Summary {
         input: a.input.clone(),
@@ -864,12 +917,16 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
             gyro_vs_truth: (truth.is_some() && has_gyro).then_some(gyro_vs_truth),
         },
     };
+    // Every output complete: they appear together, or (on an error before
+    // this) none of them does.
+    let mut staged = Vec::new();
     if let Some(o) = out {
-        o.mcap.finish()?;
+        staged.push(o.mcap.stage()?);
     }
     if let Some(r) = report {
-        r.finish(&summary)?;
+        staged.push(r.finish(&summary)?);
     }
+    abins_replay::commit_all(staged)?;
     Ok(summary)
 }
 
@@ -894,7 +951,10 @@ fn consume_ready(
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let s = replay(&a).with_context(|| format!("replaying {}", a.input.display()))?;
+    // Errors name their file; say which replay only where they do not.
+    let input = a.input.display().to_string();
+    let s = replay(&a)
+        .map_err(|e| if format!("{e:#}").contains(&input) { e } else { e.context(format!("replaying {input}")) })?;
     print_summary(&s);
     if let Some(o) = &a.out {
         eprintln!("wrote {}", o.display());

@@ -69,8 +69,12 @@ pub fn load_timing(choice: &str, imus: usize, seed: u64) -> anyhow::Result<Sampl
     let timing = if choice == "mimu4444" {
         SampleTiming::mimu4444_like(imus, seed)?
     } else {
-        let text = std::fs::read_to_string(choice)
-            .with_context(|| format!("{choice}: neither `mimu4444` nor a readable timing file"))?;
+        let text = abins_replay::bounded::read_text(
+            Path::new(choice),
+            abins_replay::bounded::MAX_CONFIG_BYTES,
+            "a timing file",
+        )
+        .with_context(|| format!("--timing {choice}: neither `mimu4444` nor a readable timing file"))?;
         toml::from_str(&text).with_context(|| format!("{choice}: not a timing file"))?
     };
     timing.validate(imus).with_context(|| format!("--timing {choice}"))?;
@@ -82,7 +86,12 @@ pub fn load_scenario(name_or_path: &str) -> anyhow::Result<Scenario> {
     if let Some(s) = Scenario::named(name_or_path) {
         return Ok(s);
     }
-    let text = std::fs::read_to_string(name_or_path).with_context(|| {
+    let text = abins_replay::bounded::read_text(
+        Path::new(name_or_path),
+        abins_replay::bounded::MAX_CONFIG_BYTES,
+        "a scenario file",
+    )
+    .with_context(|| {
         format!("{name_or_path}: neither a built-in scenario ({}) nor a readable file", Scenario::names().join(", "))
     })?;
     Scenario::from_toml_str(&text).with_context(|| format!("{name_or_path}: not a valid scenario"))
@@ -223,6 +232,11 @@ pub fn simulate_to(spec: &SimulationSpec<'_>, path: &Path) -> anyhow::Result<u64
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
+    // The inputs that are files: the geometry, a scenario, error or timing file.
+    let named = [Some(a.scenario.as_str()), Some(a.errors.as_str()), Some(a.gyro_errors.as_str()), a.timing.as_deref()];
+    let mut inputs: Vec<&Path> = named.into_iter().flatten().map(Path::new).filter(|p| p.is_file()).collect();
+    inputs.push(&a.geometry);
+    abins_replay::refuse_clobbering(&inputs, &[&a.out], &[])?;
     let scenario = load_scenario(&a.scenario)?;
     let geometry = GeometryFile::load(&a.geometry)?;
     let accel = accel_errors(&a.errors)?;

@@ -124,6 +124,8 @@ impl ChainArgs {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
+    let inputs: Vec<&Path> = [Some(&a.imu), a.init.init.as_ref()].into_iter().flatten().map(PathBuf::as_path).collect();
+    abins_replay::refuse_clobbering(&inputs, &[&a.out], &[])?;
     let mut initial = a.init.resolve()?;
     if let Some(seconds) = a.level
         && (initial.roll_deg.is_none() || initial.pitch_deg.is_none())

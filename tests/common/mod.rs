@@ -105,18 +105,16 @@ pub fn write_log(path: &Path, msgs: &[Msg]) {
     let gyro = out.channel::<Imu>("/abins/truth/imu").unwrap();
     out.geometry(&geometry).unwrap();
     for m in msgs {
-        let t = m.t_ns as f64 * 1e-9;
+        // Header stamps exact to the nanosecond (the reader groups by them).
+        let stamp = abins_replay::ros2::Time::from_nanos(m.t_ns).unwrap_or_default();
+        let at = |frame: &str| Header { stamp, frame_id: frame.to_owned() };
         let log_ns = m.t_ns.max(0) as u64;
         if m.array {
-            let msg = AccelerometerArray {
-                header: Header::at(t, "array"),
-                specific_force: m.readings.clone(),
-                saturated: vec![],
-            };
+            let msg = AccelerometerArray { header: at("array"), specific_force: m.readings.clone(), saturated: vec![] };
             out.write_ns(&array, log_ns, &msg).unwrap();
         } else {
             let g = Imu {
-                header: Header::at(t, "array"),
+                header: at("array"),
                 angular_velocity: nalgebra::Vector3::new(0.0, 0.0, 20.0),
                 ..Default::default()
             };

@@ -45,7 +45,7 @@ fn err(path: &Path, message: String) -> ReplayError {
 
 /// Read and validate a calibration file; `triads` is the geometry's triad count.
 pub fn load_calibration(path: &Path, triads: usize) -> Result<Calibration, ReplayError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ReplayError::Io { path: path.to_owned(), source })?;
+    let text = crate::bounded::read_text(path, crate::bounded::MAX_CONFIG_BYTES, "a calibration file")?;
     // Format and version first, so a newer file says so instead of failing on a field.
     let table: toml::Table = toml::from_str(&text).map_err(|e| err(path, format!("not TOML: {e}")))?;
     let format = table.get("format").and_then(|v| v.as_str()).unwrap_or("");
@@ -80,7 +80,7 @@ pub fn save_calibration(path: &Path, calibration: &Calibration, source: Option<&
     use std::io::Write;
     out.writer()
         .write_all(format!("# abins calibration: f = T (y - b) per triad, sensor frame, SI units.\n{text}").as_bytes())
-        .map_err(|source| ReplayError::Io { path: path.to_owned(), source })?;
+        .map_err(|source| ReplayError::Io { path: path.to_owned(), error: source })?;
     out.commit()
 }
 

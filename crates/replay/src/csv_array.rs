@@ -14,6 +14,8 @@ use std::path::{Path, PathBuf};
 pub struct CsvArrayRow {
     /// Sample time, s.
     pub time_s: f64,
+    /// The same time in integer nanoseconds, exact to the text's ninth decimal.
+    pub stamp_ns: i64,
     /// Readings, m/s², geometry order.
     pub readings_mps2: Vec<f64>,
     /// Gyro rates, rad/s, where the log has them.
@@ -23,12 +25,12 @@ pub struct CsvArrayRow {
 /// Streaming reader of an array CSV log.
 pub struct CsvArrayReader {
     path: PathBuf,
-    reader: csv::Reader<BufReader<File>>,
+    reader: csv::Reader<crate::bounded::LineCapped<BufReader<File>>>,
     time_col: usize,
     accel_cols: Vec<usize>,
     gyro_cols: Option<[usize; 3]>,
     record: csv::StringRecord,
-    previous_time_s: Option<f64>,
+    previous_stamp_ns: Option<i64>,
     names: Vec<String>,
 }
 
@@ -45,8 +47,10 @@ impl CsvArrayReader {
     /// Open `path`; it must have `time` and exactly `elements` accelerometer
     /// columns (every column that is not `time` or `gyro_*`).
     pub fn open(path: &Path, elements: usize) -> Result<Self, ReplayError> {
-        let file = File::open(path).map_err(|source| ReplayError::Io { path: path.to_owned(), source })?;
-        let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(BufReader::new(file));
+        let file = File::open(path).map_err(|source| ReplayError::Io { path: path.to_owned(), error: source })?;
+        let mut reader = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .from_reader(crate::bounded::LineCapped::new(BufReader::new(file)));
         let header_err = |message: String| ReplayError::Header { path: path.to_owned(), message };
         let headers = reader.headers().map_err(|e| header_err(e.to_string()))?.clone();
         let names: Vec<String> = headers.iter().map(str::to_owned).collect();
@@ -73,7 +77,7 @@ impl CsvArrayReader {
             accel_cols,
             gyro_cols,
             record: csv::StringRecord::new(),
-            previous_time_s: None,
+            previous_stamp_ns: None,
             names,
         })
     }
@@ -103,13 +107,19 @@ impl CsvArrayReader {
             if x.is_finite() { Ok(x) } else { Err(err(format!("`{name}` = {text} is not finite"))) }
         };
         let time_s = field(self.time_col)?;
-        if let Some(prev) = self.previous_time_s
-            && time_s <= prev
+        let time_text = self.record.get(self.time_col).unwrap_or("");
+        let stamp_ns = crate::bounded::parse_stamp_ns(time_text).ok_or_else(|| ReplayError::Row {
+            path: self.path.clone(),
+            line,
+            message: format!("time {time_text:?} is not a time in seconds within ±292 years"),
+        })?;
+        if let Some(prev) = self.previous_stamp_ns
+            && stamp_ns <= prev
         {
             return Err(ReplayError::Row {
                 path: self.path.clone(),
                 line,
-                message: format!("time {time_s} s does not increase (previous row: {prev} s)"),
+                message: format!("time {time_text} s does not increase (previous row: {} s)", prev as f64 * 1e-9),
             });
         }
         let readings_mps2 = self.accel_cols.iter().map(|&c| field(c)).collect::<Result<Vec<_>, _>>()?;
@@ -117,8 +127,8 @@ impl CsvArrayReader {
             Some([x, y, z]) => Some(Vector3::new(field(x)?, field(y)?, field(z)?)),
             None => None,
         };
-        self.previous_time_s = Some(time_s);
-        Ok(Some(CsvArrayRow { time_s, readings_mps2, gyro_b }))
+        self.previous_stamp_ns = Some(stamp_ns);
+        Ok(Some(CsvArrayRow { time_s, stamp_ns, readings_mps2, gyro_b }))
     }
 }
 

@@ -42,7 +42,7 @@ pub enum ImuForm {
 /// Streaming reader of an IMU CSV log (constant memory).
 pub struct ImuCsvReader {
     path: PathBuf,
-    reader: csv::Reader<BufReader<File>>,
+    reader: csv::Reader<crate::bounded::LineCapped<BufReader<File>>>,
     form: ImuForm,
     /// Column indices: time, then six value columns.
     columns: [usize; 7],
@@ -59,9 +59,11 @@ impl std::fmt::Debug for ImuCsvReader {
 impl ImuCsvReader {
     /// Open `path` and read its header row.
     pub fn open(path: &Path) -> Result<Self, ReplayError> {
-        let io = |source| ReplayError::Io { path: path.to_owned(), source };
+        let io = |source| ReplayError::Io { path: path.to_owned(), error: source };
         let file = File::open(path).map_err(io)?;
-        let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(BufReader::new(file));
+        let mut reader = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .from_reader(crate::bounded::LineCapped::new(BufReader::new(file)));
         let header_err = |message: String| ReplayError::Header { path: path.to_owned(), message };
         let headers = reader.headers().map_err(|e| header_err(e.to_string()))?.clone();
         let find = |name: &str| headers.iter().position(|h| h == name);

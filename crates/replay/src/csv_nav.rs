@@ -22,7 +22,7 @@ pub struct NavCsvWriter {
 }
 
 fn write_err(path: &Path) -> impl Fn(std::io::Error) -> ReplayError + '_ {
-    move |source| ReplayError::Io { path: path.to_owned(), source }
+    move |source| ReplayError::Io { path: path.to_owned(), error: source }
 }
 
 impl NavCsvWriter {

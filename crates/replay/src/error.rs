@@ -8,12 +8,12 @@ use std::path::PathBuf;
 #[non_exhaustive]
 pub enum ReplayError {
     /// The operating system refused (open, read, write, rename).
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Io {
         /// The file.
         path: PathBuf,
-        /// The cause.
-        source: std::io::Error,
+        /// The cause (shown in the message, not chained again as a source).
+        error: std::io::Error,
     },
     /// The header row lacks what the format needs.
     #[error("{path}: line 1: {message}")]
@@ -61,6 +61,23 @@ pub enum ReplayError {
         /// The file (or the MCAP that embeds the geometry).
         path: PathBuf,
         /// What is wrong, naming the entry.
+        message: String,
+    },
+    /// An input file is not what its role needs (too large, not text).
+    #[error("{path}: {message}")]
+    Input {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// An output cannot be written where it was asked for (it is an
+    /// input, a directory, or a directory that is not a report).
+    #[error("{path}: {message}")]
+    Output {
+        /// The output path.
+        path: PathBuf,
+        /// Why it was refused.
         message: String,
     },
     /// A CDR buffer is truncated or malformed (callers add file and topic).

@@ -131,7 +131,7 @@ fn gerr(path: &Path, message: impl Into<String>) -> ReplayError {
 impl GeometryFile {
     /// Read and parse a geometry file.
     pub fn load(path: &Path) -> Result<Self, ReplayError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ReplayError::Io { path: path.to_owned(), source })?;
+        let text = crate::bounded::read_text(path, crate::bounded::MAX_CONFIG_BYTES, "a geometry file")?;
         Self::parse(&text, path)
     }
 

@@ -1,6 +1,7 @@
 #![doc = include_str!("../README.md")]
 #![deny(missing_docs)]
 
+pub mod bounded;
 mod calibration_file;
 pub mod cdr;
 mod csv_array;
@@ -12,8 +13,9 @@ mod mcap_guard;
 mod mcap_in;
 mod mcap_info;
 mod mcap_out;
-mod output;
+pub mod output;
 pub mod ros2;
+mod schema_check;
 
 pub use calibration_file::{CALIBRATION_FORMAT, CALIBRATION_VERSION, load_calibration, save_calibration};
 pub use csv_array::{CsvArrayReader, CsvArrayRow};
@@ -29,7 +31,7 @@ pub use mcap_in::{
 };
 pub use mcap_info::{McapSummary, TopicSummary, geometry_from_mcap, mcap_info};
 pub use mcap_out::{ChannelId, McapOut};
-pub use output::AtomicFile;
+pub use output::{AtomicFile, Staged, StagedDir, commit_all, refuse_clobbering};
 pub use ros2::RosMessage;
 
 #[cfg(test)]

@@ -143,7 +143,12 @@ struct Member {
     kind: Kind,
     messages: u64,
     last_stamp_ns: Option<i64>,
+    /// The topic's first [`SAMPLE_PERIOD_INTERVALS`] stamp intervals, ns.
+    first_intervals_ns: Vec<i64>,
 }
+
+/// Intervals of each topic whose median caps the grouping tolerance.
+const SAMPLE_PERIOD_INTERVALS: usize = 16;
 
 #[derive(Debug)]
 struct Group {
@@ -181,7 +186,8 @@ struct State {
     /// member whose `messages` it mirrors (synced on each return to the caller).
     per_topic_member: Vec<usize>,
     has_reference: bool,
-    schemas: HashMap<u16, (String, String)>,
+    /// Schema id → (name, encoding, the schema text).
+    schemas: HashMap<u16, (String, String, String)>,
     // Groups are boxed so that the queues move pointers, not whole groups.
     groups: VecDeque<Box<Group>>,
     /// Complete groups waiting to be returned.
@@ -221,8 +227,7 @@ impl ArrayLogReader {
                 ),
             });
         }
-        let file = File::open(path).map_err(|source| ReplayError::Io { path: path.to_owned(), source })?;
-        let size = file.metadata().map_err(|source| ReplayError::Io { path: path.to_owned(), source })?.len();
+        let (file, size) = crate::mcap_info::open_mcap(path)?;
         let mut members = Vec::new();
         if let Some(topic) = geometry.array_topic() {
             members.push(Member {
@@ -230,6 +235,7 @@ impl ArrayLogReader {
                 kind: Kind::Array { count: geometry.element_count() },
                 messages: 0,
                 last_stamp_ns: None,
+                first_intervals_ns: Vec::new(),
             });
         }
         for (k, m) in geometry.imus().iter().enumerate() {
@@ -242,10 +248,17 @@ impl ArrayLogReader {
                 },
                 messages: 0,
                 last_stamp_ns: None,
+                first_intervals_ns: Vec::new(),
             });
         }
         if let Some(topic) = geometry.reference_gyro_topic() {
-            members.push(Member { topic: topic.to_owned(), kind: Kind::Gyro, messages: 0, last_stamp_ns: None });
+            members.push(Member {
+                topic: topic.to_owned(),
+                kind: Kind::Gyro,
+                messages: 0,
+                last_stamp_ns: None,
+                first_intervals_ns: Vec::new(),
+            });
         }
         let topic_member: HashMap<String, usize> =
             members.iter().enumerate().map(|(i, m)| (m.topic.clone(), i)).collect();
@@ -343,7 +356,7 @@ impl ArrayLogReader {
                             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
                             Err(source) => {
                                 self.state.finished = true;
-                                return Err(ReplayError::Io { path: self.path.clone(), source });
+                                return Err(ReplayError::Io { path: self.path.clone(), error: source });
                             }
                         }
                     };
@@ -365,6 +378,14 @@ impl Iterator for ArrayLogReader {
 
     fn next(&mut self) -> Option<Self::Item> {
         self.next_sample().transpose()
+    }
+}
+
+/// The `ros2msg` text of the definition a member's messages are decoded by.
+fn expected_schema_text(kind: Kind) -> &'static str {
+    match kind {
+        Kind::Imu { .. } | Kind::Gyro => Imu::SCHEMA,
+        Kind::Array { .. } => AccelerometerArray::SCHEMA,
     }
 }
 
@@ -479,15 +500,19 @@ impl State {
         }
         let record = crate::mcap_guard::parse_record(&self.path, opcode, data)?;
         match record {
-            Record::Schema { header, .. } => {
-                self.schemas.insert(header.id, (header.name, header.encoding));
+            Record::Schema { header, data } => {
+                let text = String::from_utf8_lossy(&data).into_owned();
+                self.schemas.insert(header.id, (header.name, header.encoding, text));
             }
             Record::Channel(ch) => {
                 let Some(&m) = self.topic_member.get(&ch.topic) else { return Ok(()) };
                 let kind = self.members[m].kind;
                 let index = self.members[m].messages;
-                let (schema, encoding) =
-                    self.schemas.get(&ch.schema_id).cloned().unwrap_or_else(|| ("<no schema>".into(), String::new()));
+                let (schema, encoding, text) = self
+                    .schemas
+                    .get(&ch.schema_id)
+                    .cloned()
+                    .unwrap_or_else(|| ("<no schema>".into(), String::new(), String::new()));
                 if ch.message_encoding != "cdr" {
                     return Err(self.msg_err(
                         m,
@@ -503,6 +528,15 @@ impl State {
                             "schema {schema:?} (encoding {encoding:?}), expected {:?} (ros2msg)",
                             expected_schema(kind)
                         ),
+                    ));
+                }
+                // The layout the decoder implements must be the one the file
+                // declares: a different definition is refused, not decoded.
+                if let Some(why) = crate::schema_check::schema_mismatch(&text, expected_schema_text(kind)) {
+                    return Err(self.msg_err(
+                        m,
+                        index,
+                        format!("schema {schema:?} is not the standard definition abins decodes: {why}"),
                     ));
                 }
                 let id = usize::from(ch.id);
@@ -584,6 +618,21 @@ impl State {
                 ));
             }
         }
+        if let Some(last) = self.members[m].last_stamp_ns
+            && self.members[m].first_intervals_ns.len() < SAMPLE_PERIOD_INTERVALS
+        {
+            // The grouping tolerance stays below half of every topic's
+            // sample period (the median of its first intervals: one glitch
+            // does not shrink it), whatever the geometry asks for.
+            let member = &mut self.members[m];
+            member.first_intervals_ns.push(stamp_ns - last);
+            if member.first_intervals_ns.len() == SAMPLE_PERIOD_INTERVALS {
+                let mut v = member.first_intervals_ns.clone();
+                v.sort_unstable();
+                let half = (v[v.len() / 2] - 1) / 2;
+                self.tolerance_ns = self.tolerance_ns.min(half);
+            }
+        }
         self.members[m].last_stamp_ns = Some(stamp_ns);
         // Only the values this member feeds are checked: a NaN gyro on an
         // element array's IMU-less log would otherwise drop good readings.
@@ -593,10 +642,20 @@ impl State {
             return Ok(());
         }
         let tol = self.tolerance_ns;
-        let g = match self.groups.iter().position(|g| (g.stamp_ns - stamp_ns).abs() <= tol) {
+        // The nearest open group within the tolerance that still lacks this
+        // topic: a topic's next sample never joins (or is dropped from) the
+        // group of its previous one.
+        let nearest = self
+            .groups
+            .iter()
+            .enumerate()
+            .filter(|(_, g)| !g.have[m] && (g.stamp_ns - stamp_ns).abs() <= tol)
+            .min_by_key(|(_, g)| (g.stamp_ns - stamp_ns).abs())
+            .map(|(i, _)| i);
+        let g = match nearest {
             Some(g) => g,
             None => {
-                if self.last_closed_ns.is_some_and(|c| stamp_ns <= c + tol) {
+                if self.last_closed_ns.is_some_and(|c| stamp_ns <= c) {
                     self.skip(SKIP_LATE_MESSAGE);
                     return Ok(());
                 }
@@ -1000,8 +1059,9 @@ mod tests {
         let cut = d.join("cut.mcap");
         for n in (0..bytes.len()).step_by(bytes.len() / 37 + 1).chain([bytes.len() - 1, bytes.len() - 9]) {
             std::fs::write(&cut, &bytes[..n]).unwrap();
-            let r = ArrayLogReader::open(&cut, &g, ReaderOptions::default()).unwrap();
-            let res: Result<Vec<_>, _> = r.collect();
+            // Short files fail at open (too short for an MCAP), the rest while read.
+            let res =
+                ArrayLogReader::open(&cut, &g, ReaderOptions::default()).and_then(|r| r.collect::<Result<Vec<_>, _>>());
             assert!(res.is_err(), "truncated at {n} of {} read without error", bytes.len());
             assert!(crate::mcap_info(&cut).is_err(), "info of file truncated at {n}");
         }

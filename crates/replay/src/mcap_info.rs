@@ -67,7 +67,7 @@ fn mcap_err(path: &Path, e: &mcap::McapError) -> ReplayError {
 }
 
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> ReplayError + '_ {
-    move |source| ReplayError::Io { path: path.to_owned(), source }
+    move |source| ReplayError::Io { path: path.to_owned(), error: source }
 }
 
 /// Read one record at `offset` (opcode, u64 length, body), bounded by the file size.
@@ -89,10 +89,28 @@ fn record_at(file: &mut File, path: &Path, offset: u64, size: u64) -> Result<(u8
     Ok((head[0], body))
 }
 
+/// Magic, an empty footer record and magic: nothing shorter is an MCAP file.
+const MIN_MCAP_BYTES: u64 = 8 + 29 + 8;
+
+/// Open `path` as an MCAP log: a regular file long enough to be one (a
+/// FIFO, a device or an empty file fails here, by name, not in a parser).
+pub(crate) fn open_mcap(path: &Path) -> Result<(File, u64), ReplayError> {
+    let bad = |message: String| ReplayError::Mcap { path: path.to_owned(), message };
+    // Checked before opening: opening a FIFO would block.
+    if !std::fs::metadata(path).map_err(io_err(path))?.is_file() {
+        return Err(bad("not a regular file (a directory, FIFO or device): an MCAP log is a file".into()));
+    }
+    let file = File::open(path).map_err(io_err(path))?;
+    match file.metadata().map_err(io_err(path))?.len() {
+        0 => Err(bad("empty file: not an MCAP log".into())),
+        n if n < MIN_MCAP_BYTES => Err(bad(format!("{n} bytes: too short for an MCAP log (truncated?)"))),
+        n => Ok((file, n)),
+    }
+}
+
 /// Summarise `path`.
 pub fn mcap_info(path: &Path) -> Result<McapSummary, ReplayError> {
-    let mut file = File::open(path).map_err(io_err(path))?;
-    let size = file.metadata().map_err(io_err(path))?.len();
+    let (mut file, size) = open_mcap(path)?;
     let mut out = McapSummary {
         path: path.to_owned(),
         profile: String::new(),

@@ -3,10 +3,9 @@
 
 use crate::error::ReplayError;
 use crate::geometry_file::GeometryFile;
+use crate::output::{AtomicFile, Staged};
 use crate::ros2::RosMessage;
 use std::collections::{BTreeMap, HashMap};
-use std::fs::File;
-use std::io::BufWriter;
 use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
 
@@ -44,12 +43,13 @@ pub(crate) fn error_chain(e: &dyn std::error::Error) -> String {
     s
 }
 
-/// Writes an MCAP file to `<name>.partial`, renamed to `<name>` by
-/// [`McapOut::finish`]. Dropped unfinished, the partial file is removed.
+/// Writes an MCAP file under a unique temporary name next to its final
+/// name ([`crate::output`]), renamed by [`McapOut::finish`] (or staged for
+/// a run's joint commit by [`McapOut::stage`]). Dropped unfinished, the
+/// temporary file is removed.
 pub struct McapOut {
     final_path: PathBuf,
-    temp_path: PathBuf,
-    writer: Option<mcap::Writer<BufWriter<File>>>,
+    writer: Option<mcap::Writer<AtomicFile>>,
     schemas: HashMap<&'static str, u16>,
     topics: HashMap<String, u16>,
     sequences: HashMap<u16, u32>,
@@ -66,16 +66,15 @@ impl std::fmt::Debug for McapOut {
 impl McapOut {
     /// Start writing `path` (profile `ros2`, zstd chunks of about 1 MiB).
     pub fn create(path: &Path) -> Result<Self, ReplayError> {
-        let (temp_path, file) = crate::output::create_partial(path)?;
+        let file = AtomicFile::create(path)?;
         let writer = mcap::WriteOptions::new()
             .profile("ros2")
             .library(concat!("abins-replay/", env!("CARGO_PKG_VERSION")))
             .compression(Some(mcap::Compression::Zstd))
             .create(file)
-            .map_err(|e| ReplayError::Mcap { path: temp_path.clone(), message: error_chain(&e) })?;
+            .map_err(|e| ReplayError::Mcap { path: path.to_owned(), message: error_chain(&e) })?;
         Ok(McapOut {
             final_path: path.to_owned(),
-            temp_path,
             writer: Some(writer),
             schemas: HashMap::new(),
             topics: HashMap::new(),
@@ -86,10 +85,10 @@ impl McapOut {
     }
 
     fn mcap_err(&self, e: mcap::McapError) -> ReplayError {
-        ReplayError::Mcap { path: self.temp_path.clone(), message: error_chain(&e) }
+        ReplayError::Mcap { path: self.final_path.clone(), message: error_chain(&e) }
     }
 
-    fn writer(&mut self) -> &mut mcap::Writer<BufWriter<File>> {
+    fn writer(&mut self) -> &mut mcap::Writer<AtomicFile> {
         // Only `finish` takes the writer, and it consumes `self`.
         self.writer.as_mut().expect("writer present until finish")
     }
@@ -176,20 +175,24 @@ impl McapOut {
     }
 
     /// Write the summary, flush, sync and rename to the final name.
-    pub fn finish(mut self) -> Result<(), ReplayError> {
-        let mut writer = self.writer.take().expect("finish once");
+    pub fn finish(self) -> Result<(), ReplayError> {
+        self.stage()?.commit()
+    }
+
+    /// Write the summary, flush and sync, and leave the file under its
+    /// temporary name until the returned [`Staged`] is committed (with the
+    /// run's other outputs, [`crate::output::commit_all`]).
+    pub fn stage(mut self) -> Result<Staged, ReplayError> {
+        let mut writer = self.writer.take().expect("stage once");
         writer.finish().map_err(|e| self.mcap_err(e))?;
-        crate::output::commit_partial(writer.into_inner(), &self.temp_path, &self.final_path)
+        writer.into_inner().stage()
     }
 }
 
 impl Drop for McapOut {
     fn drop(&mut self) {
-        if let Some(writer) = self.writer.take() {
-            // mcap's writer finishes itself on drop; let it close the file
-            // before the partial file is removed.
-            drop(writer);
-            let _ = std::fs::remove_file(&self.temp_path);
-        }
+        // Unfinished: mcap's writer finishes itself on drop, into the
+        // temporary file, which the AtomicFile inside then removes.
+        drop(self.writer.take());
     }
 }

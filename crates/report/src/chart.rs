@@ -27,12 +27,12 @@ pub enum ReportError {
         message: String,
     },
     /// Renaming the finished file failed.
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Io {
         /// The chart file.
         path: PathBuf,
-        /// The cause.
-        source: std::io::Error,
+        /// The cause (shown in the message, not chained again as a source).
+        error: std::io::Error,
     },
 }
 
@@ -262,7 +262,7 @@ impl Chart {
             }
             root.present().map_err(|e| draw_err(&e))?;
         }
-        std::fs::rename(&temp, path).map_err(|source| ReportError::Io { path: path.to_owned(), source })
+        std::fs::rename(&temp, path).map_err(|source| ReportError::Io { path: path.to_owned(), error: source })
     }
 }
 

@@ -42,7 +42,7 @@
 use crate::clock::SampleClock;
 use crate::error::SensorError;
 use crate::geometry::ArrayGeometry;
-use nalgebra::{DMatrix, Matrix3, SMatrix, SVector, SymmetricEigen, Vector3};
+use nalgebra::{DMatrix, Matrix3, SMatrix, SVector, Vector3};
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
@@ -564,9 +564,13 @@ fn rms(r: &[f64]) -> f64 {
     (r.iter().map(|x| x * x).sum::<f64>() / r.len() as f64).sqrt()
 }
 
+/// Iteration cap of every eigen-decomposition here: nalgebra's uncapped
+/// one never returns on a non-finite matrix.
+const EIGEN_MAX_ITERATIONS: usize = 1000;
+
 /// Square root of a symmetric positive definite matrix, `None` otherwise.
 fn sym_sqrt(a: &Matrix3<f64>) -> Option<Matrix3<f64>> {
-    let e = SymmetricEigen::new(*a);
+    let e = a.try_symmetric_eigen(f64::EPSILON, EIGEN_MAX_ITERATIONS)?;
     if !e.eigenvalues.iter().all(|l| l.is_finite() && *l > 0.0) {
         return None;
     }
@@ -598,7 +602,7 @@ fn ellipsoid_start(y: &[Vector3<f64>], g: f64) -> Option<Params> {
         ]);
         m += row * row.transpose();
     }
-    let e = SymmetricEigen::new(m);
+    let e = m.try_symmetric_eigen(f64::EPSILON, EIGEN_MAX_ITERATIONS)?;
     let k = e.eigenvalues.imin();
     let v = e.eigenvectors.column(k);
     let a = Matrix3::new(v[0], v[3], v[4], v[3], v[1], v[5], v[4], v[5], v[2]);
@@ -694,7 +698,7 @@ pub fn fit_accel_triad(y_means_mps2: &[Vector3<f64>], config: &CalibrationConfig
             reason: "poses do not span enough directions to determine scale, cross-axis and bias; add orientations",
         });
     }
-    if !(SymmetricEigen::new(t).eigenvalues.min() > 0.0) {
+    if !t.try_symmetric_eigen(f64::EPSILON, EIGEN_MAX_ITERATIONS).is_some_and(|e| e.eigenvalues.min() > 0.0) {
         return Err(SensorError::Numerical { what: "accelerometer fit: correction matrix not positive definite" });
     }
     let bias_std_mps2 = (y_means_mps2.len() > 9)

@@ -392,6 +392,11 @@ fn validate_rotation(triad: usize, imu: &ImuTriad) -> Result<(), SensorError> {
     Ok(())
 }
 
+/// Largest distance of an element from the array origin, m. A rigid
+/// accelerometer array is centimetres to metres across; beyond this a
+/// position is a unit mistake (and squares of it overflow the numerics).
+pub const MAX_POSITION_M: f64 = 100.0;
+
 fn validate_elements(elements: &[SensingElement]) -> Result<(), SensorError> {
     if elements.is_empty() {
         return Err(SensorError::Empty);
@@ -399,6 +404,13 @@ fn validate_elements(elements: &[SensingElement]) -> Result<(), SensorError> {
     for (index, e) in elements.iter().enumerate() {
         if !(e.position_m.iter().all(|x| x.is_finite()) && e.axis.iter().all(|x| x.is_finite())) {
             return Err(SensorError::NonFinite { index });
+        }
+        if !(e.position_m.norm() <= MAX_POSITION_M) {
+            return Err(SensorError::InvalidParameter {
+                name: "element position_m (distance from the array origin, m)",
+                value: e.position_m.norm(),
+                reason: "must be at most MAX_POSITION_M = 100 m",
+            });
         }
         let norm = e.axis.norm();
         if (norm - 1.0).abs() > AXIS_UNIT_TOLERANCE {

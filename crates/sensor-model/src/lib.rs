@@ -25,7 +25,8 @@ pub use clock_fit::{ChipClockFit, ClockFit, GyroClockFit};
 pub use clock_tracking::{ClockTrack, ClockTracker, ClockTrackerConfig, ClockTrackerStats};
 pub use error::{GeometryError, SensorError};
 pub use geometry::{
-    ArrayGeometry, ArrayGeometryBuilder, ImuTriad, SensingElement, Triad, angles_from_axis, axis_from_angles,
+    ArrayGeometry, ArrayGeometryBuilder, ImuTriad, MAX_POSITION_M, SensingElement, Triad, angles_from_axis,
+    axis_from_angles,
 };
 pub use gyro::{GyroAxisErrors, GyroErrorSpec, GyroReading, GyroTriadSimulator};
 pub use installation::{
