@@ -82,15 +82,20 @@ fn val_sign_closed_form_six_radial() {
 }
 
 #[test]
-fn val_sign_closed_form_without_cue_for_the_record() {
-    // Continuity alone, for the record (not asserted beyond running): once
-    // a track is wrong nothing brings it back.
+fn val_sign_closed_form_continuity_alone_loses_the_tumble() {
+    // Continuity alone, without the specific-force cue: the projectile's
+    // steady spin keeps every sign, but on the tumble a component whose
+    // track goes wrong near zero is never brought back (70.7 % of the
+    // samples right here, against 99.9 % or more with the cue above): why
+    // the cue is on by default.
     let g = six_radial(0.1);
     let mut s = ClosedFormSixRadial::builder(&g).reading_sigma(SIGMA).specific_force_cue(false).build().unwrap();
     let p = projectile();
-    report("closed form (no cue), projectile", &run(&mut s, &g, |t| p.truth(t), 1));
+    let pc = report("closed form (no cue), projectile", &run(&mut s, &g, |t| p.truth(t), 1));
+    assert!(pc >= 99.9, "{pc}");
     let tb = tumble();
-    report("closed form (no cue), tumble", &run(&mut s, &g, |t| tb.truth(t), 2));
+    let pc = report("closed form (no cue), tumble", &run(&mut s, &g, |t| tb.truth(t), 2));
+    assert!(pc < 90.0, "continuity alone kept {pc} % of the tumble's component signs");
 }
 
 #[test]

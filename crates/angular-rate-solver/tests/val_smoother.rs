@@ -199,7 +199,7 @@ fn val_smoother_beats_the_filter_with_consistent_covariance() {
 }
 
 #[test]
-fn val_fixed_lag_matches_the_whole_log_smoother() {
+fn fixed_lag_matches_the_whole_log_smoother() {
     let n = 500;
     let (g, reads, truth) = log(n, 3);
     let whole = smooth(&g, truth[0].w, &reads, n);

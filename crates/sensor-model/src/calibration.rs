@@ -1426,7 +1426,7 @@ mod tests {
     }
 
     #[test]
-    fn val_fit_rejects_too_few_or_degenerate_poses() {
+    fn fit_rejects_too_few_or_degenerate_poses() {
         let mut rng = StdRng::seed_from_u64(5);
         let k = random_k(&mut rng);
         let b = Vector3::new(0.3, 0.2, -0.1);
@@ -1466,7 +1466,7 @@ mod tests {
     }
 
     #[test]
-    fn val_detector_input_errors_and_gaps() {
+    fn detector_input_errors_and_gaps() {
         let f = vec![Vector3::new(0.0, 0.0, -G); 2];
         let mut d = StaticPoseDetector::try_new(StaticDetectorConfig::default(), 2).unwrap();
         assert!(d.push(0.0, &f, None).unwrap().is_none());

@@ -482,7 +482,7 @@ mod tests {
     }
 
     #[test]
-    fn val_validation_errors() {
+    fn validation_errors() {
         let ok = SensingElement { position_m: Vector3::zeros(), axis: Vector3::x() };
         assert_eq!(ArrayGeometry::try_new(vec![]), Err(SensorError::Empty));
         let mut bad = ok;

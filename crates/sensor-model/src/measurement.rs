@@ -188,7 +188,7 @@ mod tests {
     }
 
     #[test]
-    fn val_bad_input_is_err() {
+    fn bad_input_is_err() {
         let g = ArrayGeometry::six_radial(0.1).unwrap();
         let mut a = [0.0; 5];
         assert_eq!(

@@ -744,7 +744,7 @@ mod tests {
     }
 
     #[test]
-    fn val_bad_input_is_err() {
+    fn bad_input_is_err() {
         let g = ArrayGeometry::six_radial(0.01).unwrap();
         let bad = ErrorSpec { bias_mps2: -1.0, ..ErrorSpec::ideal() };
         assert!(matches!(
@@ -770,7 +770,7 @@ mod tests {
     }
 
     #[test]
-    fn val_error_spec_from_toml() {
+    fn error_spec_from_toml() {
         let spec: ErrorSpec = toml::from_str(
             r#"
             bias_mps2 = 0.02

@@ -448,7 +448,7 @@ mod tests {
     }
 
     #[test]
-    fn val_toml_rejects_typos_and_unknown_kinds() {
+    fn toml_rejects_typos_and_unknown_kinds() {
         let err = Scenario::from_toml_str("kind = \"coning\"\nhalf_angel_deg = 2.0\n").unwrap_err();
         assert!(err.to_string().contains("half_angel_deg"), "{err}");
         let err = Scenario::from_toml_str("kind = \"looping\"\n").unwrap_err();

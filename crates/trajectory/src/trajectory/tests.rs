@@ -465,7 +465,7 @@ fn val_gauss_legendre_rule_is_exact_to_degree_15() {
 }
 
 #[test]
-fn val_bad_parameters_are_errors() {
+fn bad_parameters_are_errors() {
     fn field_of(s: Scenario) -> &'static str {
         match Trajectory::try_new(&s) {
             Err(TrajectoryError::NonFinite { field, .. }) | Err(TrajectoryError::OutOfRange { field, .. }) => field,
