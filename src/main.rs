@@ -2,7 +2,6 @@
 //! the command line; each command lives in `cli/`.
 
 mod cli;
-mod pipeline;
 mod report;
 mod simulate;
 

@@ -2,8 +2,8 @@
 //! directory. Memory stays bounded however long the log: the CSV is
 //! streamed and the plots keep a decimated copy of each series.
 
-use crate::pipeline::ChainErrors;
 use abins_navigation::NavState;
+use abins_pipeline::ChainErrors;
 use abins_replay::{Staged, StagedDir};
 use abins_report::{Chart, Mark, Series};
 use anyhow::Context;

@@ -2,22 +2,21 @@
 //! `abins info` prints and which finds an embedded geometry), then the
 //! streaming `ArrayLogReader` with the embedded geometry and with both
 //! fixtures (array-message and eight-IMU topics), and every sample it
-//! returns through the angular-rate solver and the strapdown chain, as
-//! `abins replay` does, and through the recursive estimator's fixed-lag
-//! smoother (`abins replay --smooth`).
+//! returns through the library composition `abins replay` runs
+//! (`abins_pipeline::Chains`): a solver sample by sample, and the
+//! recursive estimator's fixed-lag smoother, each feeding the strapdown.
 //!
 //! Properties: nothing panics; the reader never returns more samples than
 //! messages it read, and counts what it returned; readings it returns are
-//! finite; a solver or strapdown step that succeeds gives finite output
-//! (bad numbers are errors or flagged quality, never NaN downstream); the
-//! smoother returns one finite solution for every sample it took, in the
-//! end.
+//! finite and stamps increase; a step that succeeds gives finite output
+//! (bad numbers are errors, never NaN downstream); a run that ends without
+//! an error has put out one step for every sample it took, in order.
 #![no_main]
 
 use abins_angular_rate::{ClosedFormSixRadial, FixedLagSmoother, LeastSquares, RateSolver, Recursive};
-use abins_attitude::{RateAlgorithm, RateSample};
 use abins_fuzz::{mimu4444, scratch_file, six_radial};
-use abins_navigation::{EarthModel, ImuInput, NavState, Strapdown};
+use abins_navigation::{EarthModel, NavState};
+use abins_pipeline::{Chains, RateStage};
 use abins_replay::{ArrayLogReader, ArraySample, GeometryFile, ReaderOptions, mcap_info};
 use libfuzzer_sys::fuzz_target;
 use nalgebra::{UnitQuaternion, Vector3};
@@ -31,75 +30,108 @@ fn solver_for(geometry: &GeometryFile) -> Option<Box<dyn RateSolver>> {
     LeastSquares::builder(g).reading_sigma(0.01).build().ok().map(|s| Box::new(s) as Box<dyn RateSolver>)
 }
 
+/// One chain set and what went through it; `None` once it failed (replay
+/// stops there with the error).
+struct Run {
+    chains: Option<Chains>,
+    pushed: u64,
+    out: u64,
+    last_time_s: Option<f64>,
+}
+
+impl Run {
+    fn new(stage: RateStage, t0_s: f64) -> Self {
+        let initial = NavState {
+            time_s: t0_s,
+            lat_rad: 0.8,
+            lon_rad: 0.3,
+            alt_m: 100.0,
+            v_n: Vector3::zeros(),
+            q_nb: UnitQuaternion::identity(),
+        };
+        let earth = EarthModel::Wgs84 { gravity: Default::default() };
+        let chains =
+            Chains::try_new(stage, initial, earth, Default::default(), true, 1e-3).expect("valid initial state");
+        Run { chains: Some(chains), pushed: 0, out: 0, last_time_s: None }
+    }
+
+    fn drain(&mut self, gyro: Option<Vector3<f64>>) {
+        let Some(chains) = self.chains.as_mut() else { return };
+        loop {
+            match chains.advance(gyro) {
+                Ok(Some(step)) => {
+                    let s = &step.accel;
+                    let finite = [s.lat_rad, s.lon_rad, s.alt_m].iter().chain(s.v_n.iter()).all(|x| x.is_finite())
+                        && s.q_nb.coords.iter().all(|x| x.is_finite())
+                        && step.solution.omega_ib_b.iter().chain(step.solution.f_o_b.iter()).all(|x| x.is_finite());
+                    assert!(finite, "non-finite step {step:?}");
+                    assert!(self.last_time_s.is_none_or(|t| s.time_s > t), "steps out of order");
+                    self.last_time_s = Some(s.time_s);
+                    self.out += 1;
+                }
+                Ok(None) => return,
+                Err(_) => {
+                    self.chains = None;
+                    return;
+                }
+            }
+        }
+    }
+
+    fn push(&mut self, sample: &ArraySample) {
+        let Some(chains) = self.chains.as_mut() else { return };
+        if chains.push(sample.time_s, sample.stamp_ns, &sample.readings_mps2, None).is_err() {
+            self.chains = None;
+            return;
+        }
+        self.pushed += 1;
+        self.drain(sample.gyro_truth_b);
+    }
+
+    fn finish(mut self) {
+        let Some(chains) = self.chains.as_mut() else { return };
+        if chains.finish().is_err() {
+            return;
+        }
+        self.drain(None);
+        if self.chains.is_some() {
+            assert_eq!(self.out, self.pushed, "the chains lost samples");
+        }
+    }
+}
+
 fn replay(path: &Path, geometry: &GeometryFile) {
     let Ok(mut reader) = ArrayLogReader::open(path, geometry, ReaderOptions::for_geometry(geometry)) else { return };
-    let mut solver = solver_for(geometry);
-    // A short lag, so that blocks are released often.
-    let mut smoother = Recursive::builder(geometry.geometry())
-        .reading_sigma(0.01)
-        .with_initial_rate(Vector3::new(1.0, 2.0, 3.0))
-        .build()
-        .ok()
-        .map(|f| FixedLagSmoother::new(f, 3).expect("lag 3 is valid"));
-    let (mut smoother_took, mut smoother_gave) = (0u64, 0u64);
-    let initial = NavState {
-        time_s: 0.0,
-        lat_rad: 0.8,
-        lon_rad: 0.3,
-        alt_m: 100.0,
-        v_n: Vector3::zeros(),
-        q_nb: UnitQuaternion::identity(),
-    };
-    let earth = EarthModel::Wgs84 { gravity: Default::default() };
-    let mut ins: Option<Strapdown> = None;
+    let mut runs: Vec<Run> = Vec::new();
     let mut sample = ArraySample::default();
-    let mut last_time = None;
+    let mut last_ns = None;
     let mut returned = 0u64;
     while let Ok(true) = reader.next_sample_into(&mut sample) {
         returned += 1;
         assert_eq!(sample.readings_mps2.len(), geometry.geometry().len());
         assert!(sample.readings_mps2.iter().all(|x| x.is_finite()), "non-finite reading returned");
-        assert!(last_time.is_none_or(|t| sample.time_s > t), "time does not increase");
-        let dt = last_time.map_or(1e-3, |t| sample.time_s - t);
-        last_time = Some(sample.time_s);
-        if let Some(sm) = smoother.as_mut() {
-            if sm.push(&sample.readings_mps2, dt).is_ok() {
-                smoother_took += 1;
+        assert!(last_ns.is_none_or(|t| sample.stamp_ns > t), "stamps do not increase");
+        last_ns = Some(sample.stamp_ns);
+        if returned == 1 {
+            if let Some(s) = solver_for(geometry) {
+                runs.push(Run::new(RateStage::direct(s), sample.time_s));
             }
-            while let Some(sol) = sm.pop() {
-                smoother_gave += 1;
-                assert!(sol.omega_ib_b.iter().all(|x| x.is_finite()), "non-finite smoothed solution {sol:?}");
+            // A short lag, so that blocks are released often.
+            let filter = Recursive::builder(geometry.geometry())
+                .reading_sigma(0.01)
+                .with_initial_rate(Vector3::new(1.0, 2.0, 3.0))
+                .build();
+            if let Ok(f) = filter {
+                let smoother = FixedLagSmoother::new(f, 3).expect("lag 3 is valid");
+                runs.push(Run::new(RateStage::Smoothed(Box::new(smoother)), sample.time_s));
             }
         }
-        let Some(solver) = solver.as_mut() else { continue };
-        let Ok(sol) = solver.step(&sample.readings_mps2, dt) else { continue };
-        assert!(sol.omega_ib_b.iter().chain(sol.f_o_b.iter()).all(|x| x.is_finite()), "non-finite solution {sol:?}");
-        let ins = ins.get_or_insert_with(|| {
-            Strapdown::try_new(
-                NavState { time_s: sample.time_s, ..initial },
-                earth,
-                ImuInput::Rates(RateAlgorithm::Linear),
-            )
-            .expect("valid initial state")
-        });
-        let rate = RateSample { time_s: sample.time_s, omega_ib_b: sol.omega_ib_b, f_b: sol.f_o_b };
-        if let Ok(state) = ins.push_rate(&rate) {
-            let finite =
-                [state.lat_rad, state.lon_rad, state.alt_m].iter().chain(state.v_n.iter()).all(|x| x.is_finite())
-                    && state.q_nb.coords.iter().all(|x| x.is_finite());
-            assert!(finite, "non-finite navigation state {state:?}");
+        for r in &mut runs {
+            r.push(&sample);
         }
     }
-    if let Some(sm) = smoother.as_mut() {
-        // A non-finite backward pass is an error (and stops the replay);
-        // otherwise every sample taken comes out.
-        if sm.finish().is_ok() {
-            while let Some(sol) = sm.pop() {
-                smoother_gave += 1;
-                assert!(sol.omega_ib_b.iter().all(|x| x.is_finite()), "non-finite smoothed solution {sol:?}");
-            }
-            assert_eq!(smoother_gave, smoother_took, "the smoother lost samples");
-        }
+    for r in runs {
+        r.finish();
     }
     let stats = reader.stats();
     assert_eq!(stats.samples_read, returned);

@@ -40,11 +40,11 @@ pub struct Args {
     #[arg(long)]
     pub static_only: bool,
     /// Dynamic part: reading noise σ the recursive solver assumes, m/s²
-    /// (default: tuned by maximum likelihood on the log).
+    /// (default: tuned against the gyros on the log's training blocks).
     #[arg(long, value_name = "MPS2")]
     pub sigma: Option<f64>,
     #[command(flatten)]
-    pub tuning: crate::pipeline::RecursiveTuning,
+    pub tuning: super::TuningArgs,
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
@@ -332,7 +332,7 @@ const POSITION_GATE: f64 = 0.25;
 /// The dynamic part alternates training and held-out blocks of this
 /// length: the fits see the first, each step is judged on the second.
 const HOLDOUT_BLOCK_S: f64 = 10.0;
-/// Starting process noise of the maximum-likelihood tuning, rad/s²/√s.
+/// Starting process noise of the tuning against the gyros, rad/s²/√s.
 const START_ANGULAR_ACCEL_NOISE: f64 = 1000.0;
 /// Gauss–Newton iterations per sample of the calibrated estimator.
 const ESTIMATOR_ITERATIONS: usize = 20;
@@ -410,7 +410,7 @@ impl PassInput {
     /// `abins replay --smooth` runs it (gyros for the sign at the first
     /// sample only).
     fn run(&self, p: &PassSettings) -> anyhow::Result<Vec<PassSample>> {
-        use crate::pipeline::{RATE_BANDS_DPS, RateStage};
+        use abins_pipeline::{RATE_BANDS_DPS, RateStage};
         let Some(first) = self.samples.first() else { return Ok(Vec::new()) };
         let sigmas: Vec<f64> = match &p.sigma_scales {
             Some(f) => f.iter().map(|f| f * p.sigma_mps2).collect(),
@@ -479,7 +479,7 @@ impl BandErrors {
         let mut per_band: [Vec<f64>; 3] = Default::default();
         for s in samples.iter().filter(|s| s.train == train) {
             let dps = s.gyro.norm().to_degrees();
-            if let Some(b) = crate::pipeline::RATE_BANDS_DPS.iter().position(|(lo, hi)| dps >= *lo && dps < *hi) {
+            if let Some(b) = abins_pipeline::RATE_BANDS_DPS.iter().position(|(lo, hi)| dps >= *lo && dps < *hi) {
                 let w = abins_angular_rate::delay::align_rate(&s.omega, &s.eps, delay_s);
                 per_band[b].push((w - s.gyro).norm() / s.gyro.norm());
             }
@@ -527,7 +527,7 @@ fn fit_delay(samples: &[PassSample]) -> Option<abins_angular_rate::delay::DelayE
 /// message, not an error.
 fn dynamic_refinement(a: &Args, geometry: &GeometryFile, cal: &mut Calibration, rest_sigma: f64) -> anyhow::Result<()> {
     let g = geometry.geometry();
-    let lag_samples = crate::pipeline::DEFAULT_SMOOTH_LAG_SAMPLES;
+    let lag_samples = abins_pipeline::DEFAULT_SMOOTH_LAG_SAMPLES;
     let clock_track = match &cal.clock {
         Some(c) => Some(track_clocks(&a.input, geometry, cal, c, rest_sigma)?),
         None => None,

@@ -12,6 +12,36 @@ mod strapdown;
 
 use clap::{Parser, Subcommand};
 
+/// `--solver NAME` (the library's names: closed-form, lsq, recursive, ml).
+fn parse_solver(s: &str) -> Result<abins_pipeline::SolverChoice, String> {
+    s.parse()
+}
+
+/// The recursive estimator's tuning flags (replay and calibrate).
+#[derive(Debug, Clone, Copy, Default, clap::Args)]
+pub struct TuningArgs {
+    /// Recursive solver: spectral density of the angular jerk driving ε, rad/s²/√s.
+    #[arg(long)]
+    pub angular_accel_noise: Option<f64>,
+    /// Recursive solver: spectral density of white noise on ω, rad/s/√s.
+    #[arg(long)]
+    pub rate_noise: Option<f64>,
+    /// Recursive solver: Gauss–Newton iterations per sample.
+    #[arg(long)]
+    pub iterations: Option<usize>,
+}
+
+impl TuningArgs {
+    /// As the library's tuning.
+    pub fn tuning(&self) -> abins_pipeline::RecursiveTuning {
+        abins_pipeline::RecursiveTuning {
+            angular_accel_noise: self.angular_accel_noise,
+            rate_noise: self.rate_noise,
+            iterations: self.iterations,
+        }
+    }
+}
+
 /// Accelerometric (gyro-free) strapdown INS: simulate, replay, compare.
 #[derive(Debug, Parser)]
 #[command(name = "abins", version, about)]

@@ -5,9 +5,9 @@
 use super::init::InitArgs;
 use super::simulate::{SCENARIO_METADATA, TIMING_METADATA};
 use super::strapdown::{EarthArgs, RateArg};
-use crate::pipeline::{ChainErrors, Chains, SolverChoice, Step, build_rate_stage};
 use crate::report::{Comparison, ReportWriter, Row};
 use abins_navigation::NavState;
+use abins_pipeline::{ChainErrors, Chains, SolverChoice, Step, build_rate_stage};
 use abins_replay::ros2::{Header, NavSatFix, QuaternionStamped, TwistStamped, Vector3Stamped};
 use abins_replay::{
     ArrayLogReader, ArraySample, ChannelId, CsvArrayReader, GeometryFile, McapOut, ReaderOptions, ReplayStats,
@@ -31,14 +31,15 @@ pub struct Args {
     /// Angular-rate solver (default: closed form for the six radial
     /// accelerometers, the recursive estimator smoothed for arrays of IMUs,
     /// least squares otherwise).
-    #[arg(long, value_enum)]
+    /// One of closed-form, lsq, recursive, ml.
+    #[arg(long, value_parser = super::parse_solver)]
     pub solver: Option<SolverChoice>,
     /// Reading noise σ the solver assumes, m/s² (default: the calibration
     /// file's, else 0.01).
     #[arg(long, value_name = "MPS2")]
     pub sigma: Option<f64>,
     #[command(flatten)]
-    pub tuning: crate::pipeline::RecursiveTuning,
+    pub tuning: super::TuningArgs,
     #[command(flatten)]
     pub init: InitArgs,
     #[command(flatten)]
@@ -121,7 +122,7 @@ pub struct EstimatorUsed {
     /// The settings given as flags.
     flags: Vec<&'static str>,
     #[serde(skip)]
-    tuning: crate::pipeline::RecursiveTuning,
+    tuning: abins_pipeline::RecursiveTuning,
 }
 
 impl EstimatorUsed {
@@ -146,7 +147,7 @@ impl EstimatorUsed {
         }
         let smooth = solver == SolverChoice::Recursive && !a.no_smooth;
         let recursive = solver == SolverChoice::Recursive;
-        let mut tuning = a.tuning;
+        let mut tuning = a.tuning.tuning();
         if let Some(e) = &from_file {
             tuning.angular_accel_noise = tuning.angular_accel_noise.or(Some(e.angular_accel_noise));
             tuning.iterations = tuning.iterations.or(Some(e.iterations));
@@ -185,7 +186,7 @@ impl EstimatorUsed {
             smoother_lag_samples: smooth.then(|| {
                 a.smooth_lag
                     .or(from_file.map(|e| e.smooth_lag_samples))
-                    .unwrap_or(crate::pipeline::DEFAULT_SMOOTH_LAG_SAMPLES)
+                    .unwrap_or(abins_pipeline::DEFAULT_SMOOTH_LAG_SAMPLES)
             }),
             clock_model,
             from_calibration: from_file.is_some(),
@@ -301,7 +302,7 @@ pub struct Summary {
     degraded: Degraded,
     /// Relative rate error of the accelerometric solution against the gyro
     /// truth, per band of true rate (gyro-saturated samples left out).
-    rate_bands: Option<Vec<crate::pipeline::BandSummary>>,
+    rate_bands: Option<Vec<abins_pipeline::BandSummary>>,
     /// Intervals longer than [`GAP_FACTOR`] times the shortest seen: the
     /// chains integrate across them by interpolation, so results after a gap
     /// are degraded (a warning is printed too).
@@ -711,7 +712,7 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
     let (mut samples_read, mut gyro_saturated_samples, mut samples_with_ages) = (0u64, 0u64, 0u64);
     let mut gaps = Gaps::default();
     let mut degraded = Degraded::default();
-    let mut bands = crate::pipeline::RateBands::new(&solver_geometry, &estimator.reading_sigmas_mps2);
+    let mut bands = abins_pipeline::RateBands::new(&solver_geometry, &estimator.reading_sigmas_mps2);
     let mut shortest_dt = f64::INFINITY;
     let first_time_s = first.time_s;
     let mut last_time_s = first.time_s;
@@ -967,7 +968,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 
 /// The comparison table on standard output.
 /// The accelerometric rate against the gyros, per band of gyro rate.
-fn print_bands(bands: &[crate::pipeline::BandSummary]) {
+fn print_bands(bands: &[abins_pipeline::BandSummary]) {
     let pct = |x: Option<f64>| x.map_or("-".to_owned(), |v| format!("{:.1} %", 100.0 * v));
     let mps2 = |x: Option<f64>| x.map_or("-".to_owned(), |v| format!("{v:.3}"));
     let clock = bands.iter().any(|b| b.median_rel_sqrt_crb_clock.is_some());

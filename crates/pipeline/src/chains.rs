@@ -7,6 +7,7 @@
 //!
 //! and the error statistics of each against the other and against truth.
 
+use crate::PipelineError;
 use abins_angular_rate::{
     ClockNuisanceSpec, ClosedFormSixRadial, FixedLagSmoother, LeastSquares, MaximumLikelihood, RateSolution,
     RateSolver, Recursive,
@@ -14,13 +15,12 @@ use abins_angular_rate::{
 use abins_attitude::{RateAlgorithm, RateSample};
 use abins_navigation::{EarthModel, ImuInput, NavState, StateDifference, Strapdown};
 use abins_sensor_model::ArrayGeometry;
-use anyhow::Context;
 use nalgebra::Vector3;
 use serde::Serialize;
 use std::collections::VecDeque;
 
 /// Which angular-rate solver the accelerometric chain uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum SolverChoice {
     /// SPEC §3 closed form (the six radial accelerometers only).
@@ -33,17 +33,40 @@ pub enum SolverChoice {
     Ml,
 }
 
+impl SolverChoice {
+    /// Every choice, with its name on the command line and in files.
+    pub const ALL: [(SolverChoice, &'static str); 4] = [
+        (SolverChoice::ClosedForm, "closed-form"),
+        (SolverChoice::Lsq, "lsq"),
+        (SolverChoice::Recursive, "recursive"),
+        (SolverChoice::Ml, "ml"),
+    ];
+
+    /// The choice's name (`closed-form`, `lsq`, `recursive`, `ml`).
+    pub fn name(self) -> &'static str {
+        Self::ALL.iter().find(|(c, _)| *c == self).map_or("?", |(_, n)| n)
+    }
+}
+
+impl std::str::FromStr for SolverChoice {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL.iter().find(|(_, n)| *n == s).map(|(c, _)| *c).ok_or_else(|| {
+            let names: Vec<&str> = Self::ALL.iter().map(|(_, n)| *n).collect();
+            format!("unknown solver {s:?}: one of {}", names.join(", "))
+        })
+    }
+}
+
 /// Tuning of the recursive estimator (its builder's defaults where `None`).
-#[derive(Debug, Clone, Copy, Default, clap::Args, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct RecursiveTuning {
-    /// Recursive solver: spectral density of the angular jerk driving ε, rad/s²/√s.
-    #[arg(long)]
+    /// Spectral density of the angular jerk driving ε, rad/s²/√s.
     pub angular_accel_noise: Option<f64>,
-    /// Recursive solver: spectral density of white noise on ω, rad/s/√s.
-    #[arg(long)]
+    /// Spectral density of white noise on ω, rad/s/√s.
     pub rate_noise: Option<f64>,
-    /// Recursive solver: Gauss–Newton iterations per sample.
-    #[arg(long)]
+    /// Gauss–Newton iterations per sample.
     pub iterations: Option<usize>,
 }
 
@@ -57,9 +80,9 @@ pub fn build_solver(
     prior: Option<Vector3<f64>>,
     tuning: &RecursiveTuning,
     clock: Option<ClockNuisanceSpec>,
-) -> anyhow::Result<Box<dyn RateSolver>> {
+) -> Result<Box<dyn RateSolver>, PipelineError> {
     if clock.is_some() && choice == SolverChoice::ClosedForm {
-        anyhow::bail!("the chips' clock model needs an array of IMUs: not the closed form");
+        return Err(PipelineError::Config("the chips' clock model needs an array of IMUs: not the closed form".into()));
     }
     Ok(match choice {
         SolverChoice::ClosedForm => {
@@ -68,7 +91,9 @@ pub fn build_solver(
             if let Some(w) = prior {
                 b = b.with_initial_rate(w);
             }
-            Box::new(b.build().context("closed-form solver (needs the six radial accelerometers of SPEC §3)")?)
+            Box::new(b.build().map_err(|e| {
+                PipelineError::solver("closed-form solver (needs the six radial accelerometers of SPEC §3)", e)
+            })?)
         }
         SolverChoice::Lsq => {
             let mut b = LeastSquares::builder(geometry).reading_sigmas(sigmas_mps2);
@@ -78,10 +103,14 @@ pub fn build_solver(
             if let Some(c) = clock {
                 b = b.clock_nuisance(c);
             }
-            Box::new(b.build().context("least-squares solver (needs 12 or more independent elements)")?)
+            Box::new(b.build().map_err(|e| {
+                PipelineError::solver("least-squares solver (needs 12 or more independent elements)", e)
+            })?)
         }
         SolverChoice::Recursive => Box::new(
-            recursive_builder(geometry, sigmas_mps2, prior, tuning, clock).build().context("recursive solver")?,
+            recursive_builder(geometry, sigmas_mps2, prior, tuning, clock)
+                .build()
+                .map_err(|e| PipelineError::solver("recursive solver", e))?,
         ),
         SolverChoice::Ml => {
             let mut b = MaximumLikelihood::builder(geometry).reading_sigmas(sigmas_mps2);
@@ -94,7 +123,9 @@ pub fn build_solver(
             if let Some(n) = tuning.iterations {
                 b = b.iterations(n);
             }
-            Box::new(b.build().context("maximum-likelihood solver (needs 12 or more independent elements)")?)
+            Box::new(b.build().map_err(|e| {
+                PipelineError::solver("maximum-likelihood solver (needs 12 or more independent elements)", e)
+            })?)
         }
     })
 }
@@ -139,16 +170,21 @@ pub fn build_rate_stage(
     tuning: &RecursiveTuning,
     smooth_lag: Option<usize>,
     clock: Option<ClockNuisanceSpec>,
-) -> anyhow::Result<RateStage> {
+) -> Result<RateStage, PipelineError> {
     match smooth_lag {
         None => Ok(RateStage::direct(build_solver(choice, geometry, sigmas_mps2, prior, tuning, clock)?)),
         Some(lag) => {
             if choice != SolverChoice::Recursive {
-                anyhow::bail!("--smooth smooths the recursive estimator: use it with --solver recursive");
+                return Err(PipelineError::Config(
+                    "the smoother smooths the recursive estimator: use it with the recursive solver".into(),
+                ));
             }
-            let filter =
-                recursive_builder(geometry, sigmas_mps2, prior, tuning, clock).build().context("recursive solver")?;
-            Ok(RateStage::Smoothed(Box::new(FixedLagSmoother::new(filter, lag).context("--smooth-lag")?)))
+            let filter = recursive_builder(geometry, sigmas_mps2, prior, tuning, clock)
+                .build()
+                .map_err(|e| PipelineError::solver("recursive solver", e))?;
+            Ok(RateStage::Smoothed(Box::new(
+                FixedLagSmoother::new(filter, lag).map_err(|e| PipelineError::solver("smoother lag", e))?,
+            )))
         }
     }
 }
@@ -304,10 +340,14 @@ impl Chains {
         rate_algorithm: RateAlgorithm,
         with_gyro: bool,
         nominal_dt_s: f64,
-    ) -> anyhow::Result<Self> {
+    ) -> Result<Self, PipelineError> {
         let input = ImuInput::Rates(rate_algorithm);
-        let accel_ins = Strapdown::try_new(initial, earth, input)?;
-        let gyro_ins = if with_gyro { Some(Strapdown::try_new(initial, earth, input)?) } else { None };
+        let start = |chain| move |source| PipelineError::Strapdown { chain, time_s: initial.time_s, source };
+        let accel_ins = Strapdown::try_new(initial, earth, input).map_err(start("accelerometric"))?;
+        let gyro_ins = match with_gyro {
+            true => Some(Strapdown::try_new(initial, earth, input).map_err(start("gyro"))?),
+            false => None,
+        };
         Ok(Chains {
             rate,
             accel_ins,
@@ -331,250 +371,49 @@ impl Chains {
     /// One array sample into the rate stage: `readings` in geometry order
     /// (m/s²), stamped `time_s` (the navigation's time) and `stamp_ns` (the
     /// same, exact: the rate stage's interval comes from it).
-    pub fn push(&mut self, time_s: f64, stamp_ns: i64, readings: &[f64], ages_s: Option<&[f64]>) -> anyhow::Result<()> {
+    pub fn push(
+        &mut self,
+        time_s: f64,
+        stamp_ns: i64,
+        readings: &[f64],
+        ages_s: Option<&[f64]>,
+    ) -> Result<(), PipelineError> {
         let dt = self.last_stamp_ns.map_or(self.nominal_dt_s, |t| (stamp_ns - t) as f64 * 1e-9);
-        self.rate.push(readings, ages_s, dt).with_context(|| format!("angular-rate solver at t = {time_s} s"))?;
+        self.rate.push(readings, ages_s, dt).map_err(|source| PipelineError::Rate { time_s, source })?;
         self.last_stamp_ns = Some(stamp_ns);
         self.pending_times_s.push_back(time_s);
         Ok(())
     }
 
     /// End of the data: the smoother releases what it holds.
-    pub fn finish(&mut self) -> anyhow::Result<()> {
-        self.rate.finish().context("smoothing the last samples")
+    pub fn finish(&mut self) -> Result<(), PipelineError> {
+        self.rate.finish().map_err(|e| PipelineError::solver("smoothing the last samples", e))
     }
 
     /// Both strapdowns over the oldest pushed sample, if its solution is
     /// ready; `gyro_b` is that sample's gyro rate (rad/s, array axes).
-    pub fn advance(&mut self, gyro_b: Option<Vector3<f64>>) -> anyhow::Result<Option<&Step>> {
+    pub fn advance(&mut self, gyro_b: Option<Vector3<f64>>) -> Result<Option<&Step>, PipelineError> {
         let Some(mut solution) = self.rate.pop() else {
             return Ok(None);
         };
-        let time_s = self.pending_times_s.pop_front().context("the rate stage returned more solutions than samples")?;
+        let time_s = self
+            .pending_times_s
+            .pop_front()
+            .ok_or(PipelineError::Config("the rate stage returned more solutions than samples".into()))?;
         if let (Some(d), Some(eps)) = (self.accel_delay_s, solution.epsilon_b) {
             solution.omega_ib_b = abins_angular_rate::delay::align_rate(&solution.omega_ib_b, &eps, d);
         }
         let accel = *self
             .accel_ins
             .push_rate(&RateSample { time_s, omega_ib_b: solution.omega_ib_b, f_b: solution.f_o_b })
-            .with_context(|| format!("accelerometric strapdown at t = {time_s} s"))?;
+            .map_err(|source| PipelineError::Strapdown { chain: "accelerometric", time_s, source })?;
         let gyro = match (&mut self.gyro_ins, gyro_b) {
             (Some(ins), Some(w)) => Some(
                 *ins.push_rate(&RateSample { time_s, omega_ib_b: w, f_b: solution.f_o_b })
-                    .with_context(|| format!("gyro strapdown at t = {time_s} s"))?,
+                    .map_err(|source| PipelineError::Strapdown { chain: "gyro", time_s, source })?,
             ),
             _ => None,
         };
         Ok(Some(self.last.insert(Step { solution, accel, gyro })))
-    }
-}
-
-/// The bands of true rate (deg/s) the rate statistics are split into.
-pub const RATE_BANDS_DPS: [(f64, f64); 3] = [(300.0, 800.0), (800.0, 1500.0), (1500.0, 2000.0)];
-
-/// Quantiles of a positive quantity from a log-spaced histogram (bounded
-/// memory whatever the log length; resolution 1 % of the value).
-#[derive(Debug, Clone)]
-struct LogHistogram {
-    counts: Vec<u64>,
-    total: u64,
-}
-
-impl LogHistogram {
-    const LO: f64 = 1e-6;
-    const PER_DECADE: f64 = 230.0; // 10^(1/230) ≈ 1.01
-    const DECADES: f64 = 9.0;
-
-    fn new() -> Self {
-        LogHistogram { counts: vec![0; (Self::PER_DECADE * Self::DECADES) as usize + 2], total: 0 }
-    }
-
-    fn add(&mut self, x: f64) {
-        let bin = if x <= Self::LO || x.is_nan() {
-            0
-        } else {
-            (((x / Self::LO).log10() * Self::PER_DECADE) as usize + 1).min(self.counts.len() - 1)
-        };
-        self.counts[bin] += 1;
-        self.total += 1;
-    }
-
-    /// The `q` quantile (0..1), to the histogram's 1 % resolution (bin centre).
-    fn quantile(&self, q: f64) -> Option<f64> {
-        if self.total == 0 {
-            return None;
-        }
-        let target = (q * self.total as f64).ceil().max(1.0) as u64;
-        let mut seen = 0;
-        for (bin, &c) in self.counts.iter().enumerate() {
-            seen += c;
-            if seen >= target {
-                return Some(if bin == 0 {
-                    Self::LO
-                } else {
-                    Self::LO * 10f64.powf((bin as f64 - 0.5) / Self::PER_DECADE)
-                });
-            }
-        }
-        None
-    }
-}
-
-/// Relative rate error in one band of true rate.
-#[derive(Debug, Clone, Serialize)]
-pub struct BandSummary {
-    /// Band of |ω_ref|, deg/s.
-    pub band_dps: (f64, f64),
-    /// Samples in the band.
-    pub samples: u64,
-    /// Median of |ω̂ − ω_ref| / |ω_ref|.
-    pub median_rel_error: Option<f64>,
-    /// 90th percentile of the same.
-    pub p90_rel_error: Option<f64>,
-    /// Median of √trace(CRB_ω) / |ω_ref| (SPEC §7, at the reference rate,
-    /// with the solver's σ, white noise) over every [`CRB_STRIDE`]-th sample
-    /// of the band; `None` where the geometry does not observe (ω, ε, s),
-    /// e.g. the six radial accelerometers.
-    pub median_rel_sqrt_crb: Option<f64>,
-    /// The same under the clock model's noise (SPEC §9: the nuisance `v` at
-    /// each sample's ages projected out), where the clock model is on.
-    pub median_rel_sqrt_crb_clock: Option<f64>,
-    /// Median scatter of the readings about the best rigid-body field (the
-    /// 12-parameter fit of SPEC §2, `LeastSquares::residual_scale` × σ),
-    /// m/s², over the same samples: the noise the data actually show.
-    /// `None` without redundancy (12 or fewer independent elements).
-    pub median_residual_sigma_mps2: Option<f64>,
-    /// The same scatter with the clock term fitted too (15 parameters),
-    /// where the clock model is on.
-    pub median_residual_sigma_clock_mps2: Option<f64>,
-    /// Median of √trace(CRB_ω) / |ω_ref| with σ replaced by each sample's
-    /// scatter about the rigid-body field: what an efficient per-sample
-    /// estimator could do on these readings.
-    pub median_rel_sqrt_crb_at_residual: Option<f64>,
-    /// The clock model's √CRB at the scatter left by the clock model.
-    pub median_rel_sqrt_crb_clock_at_residual: Option<f64>,
-}
-
-/// The CRB (a 9 × 9 inversion) is evaluated on every this-many samples of
-/// a band: its median changes slowly with ω, and replay must stay fast.
-pub const CRB_STRIDE: u64 = 8;
-
-/// Quantile histograms of one band.
-#[derive(Debug, Clone)]
-struct BandStats {
-    errors: LogHistogram,
-    crbs: LogHistogram,
-    crbs_clock: LogHistogram,
-    residual_sigmas: LogHistogram,
-    residual_sigmas_clock: LogHistogram,
-    crbs_at_residual: LogHistogram,
-    crbs_clock_at_residual: LogHistogram,
-}
-
-/// Per-band relative rate error against a reference rate (issue: real-array evaluation).
-pub struct RateBands {
-    geometry: ArrayGeometry,
-    /// RMS of the per-element σ: the scatter's unit.
-    sigma_rms_mps2: f64,
-    sigmas: Vec<f64>,
-    /// The rigid-body fit, for the readings' scatter (where the geometry has
-    /// rank 12), with the clock nuisance where the array has chips.
-    rigid_fit: Option<LeastSquares>,
-    bands: Vec<BandStats>,
-    /// Whether the geometry observes (ω, ε, s) at all (checked once).
-    crb_regular: bool,
-}
-
-impl RateBands {
-    /// For `geometry`, with the per-reading σ (m/s², geometry order) the CRB assumes.
-    pub fn new(geometry: &ArrayGeometry, sigmas_mps2: &[f64]) -> Self {
-        let n = RATE_BANDS_DPS.len();
-        // A generic rate: singular here means the geometry cannot observe ε or s.
-        let generic = Vector3::new(3.0, -5.0, 7.0);
-        let crb_regular = abins_angular_rate::crb::crb_single_axis(geometry, sigmas_mps2, &generic, &[]).is_ok();
-        let mut fit = LeastSquares::builder(geometry).reading_sigmas(sigmas_mps2);
-        if !geometry.triads().is_empty() {
-            fit = fit.clock_nuisance(ClockNuisanceSpec { sigma_v_mps3: None });
-        }
-        let h = LogHistogram::new();
-        let stats = BandStats {
-            errors: h.clone(),
-            crbs: h.clone(),
-            crbs_clock: h.clone(),
-            residual_sigmas: h.clone(),
-            residual_sigmas_clock: h.clone(),
-            crbs_at_residual: h.clone(),
-            crbs_clock_at_residual: h,
-        };
-        RateBands {
-            geometry: geometry.clone(),
-            sigma_rms_mps2: (sigmas_mps2.iter().map(|s| s * s).sum::<f64>() / sigmas_mps2.len().max(1) as f64).sqrt(),
-            sigmas: sigmas_mps2.to_vec(),
-            rigid_fit: fit.build().ok(),
-            bands: vec![stats; n],
-            crb_regular,
-        }
-    }
-
-    /// Add one sample: the estimate and the reference rate, rad/s, the
-    /// readings the estimate came from (m/s², geometry order) and the
-    /// chips' sample ages where the clock model is on.
-    pub fn add(&mut self, estimate: &Vector3<f64>, reference: &Vector3<f64>, readings: &[f64], ages: Option<&[f64]>) {
-        let w = reference.norm();
-        let dps = w.to_degrees();
-        let Some(band) = RATE_BANDS_DPS.iter().position(|(lo, hi)| dps >= *lo && dps < *hi) else {
-            return;
-        };
-        let b = &mut self.bands[band];
-        b.errors.add((estimate - reference).norm() / w);
-        if !self.crb_regular || !(b.errors.total - 1).is_multiple_of(CRB_STRIDE) {
-            return;
-        }
-        let rel_sqrt_trace =
-            |crb: &abins_angular_rate::crb::Matrix9| (crb[(0, 0)] + crb[(1, 1)] + crb[(2, 2)]).max(0.0).sqrt() / w;
-        if let Ok(crb) = abins_angular_rate::crb::crb_single_axis(&self.geometry, &self.sigmas, reference, &[]) {
-            let rel = rel_sqrt_trace(&crb);
-            b.crbs.add(rel);
-            // The CRB scales with σ: at the readings' own scatter it is
-            // `scale` times the one at the configured σ.
-            if let Some(Ok(Some(scale))) = self.rigid_fit.as_ref().map(|f| f.residual_scale(readings)) {
-                b.residual_sigmas.add(scale * self.sigma_rms_mps2);
-                b.crbs_at_residual.add(scale * rel);
-            }
-        }
-        if let Some(ages) = ages
-            && let Ok(crb) =
-                abins_angular_rate::crb::crb_single_axis_aged(&self.geometry, &self.sigmas, reference, ages, None)
-        {
-            let rel = rel_sqrt_trace(&crb);
-            b.crbs_clock.add(rel);
-            if let Some(Ok(Some(scale))) = self.rigid_fit.as_ref().map(|f| f.residual_scale_aged(readings, ages)) {
-                b.residual_sigmas_clock.add(scale * self.sigma_rms_mps2);
-                b.crbs_clock_at_residual.add(scale * rel);
-            }
-        }
-    }
-
-    /// The table.
-    pub fn summary(&self) -> Vec<BandSummary> {
-        RATE_BANDS_DPS
-            .iter()
-            .enumerate()
-            .map(|(k, band)| {
-                let b = &self.bands[k];
-                BandSummary {
-                    band_dps: *band,
-                    samples: b.errors.total,
-                    median_rel_error: b.errors.quantile(0.5),
-                    p90_rel_error: b.errors.quantile(0.9),
-                    median_rel_sqrt_crb: b.crbs.quantile(0.5),
-                    median_rel_sqrt_crb_clock: b.crbs_clock.quantile(0.5),
-                    median_residual_sigma_mps2: b.residual_sigmas.quantile(0.5),
-                    median_residual_sigma_clock_mps2: b.residual_sigmas_clock.quantile(0.5),
-                    median_rel_sqrt_crb_at_residual: b.crbs_at_residual.quantile(0.5),
-                    median_rel_sqrt_crb_clock_at_residual: b.crbs_clock_at_residual.quantile(0.5),
-                }
-            })
-            .collect()
     }
 }
