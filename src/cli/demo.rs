@@ -65,9 +65,9 @@ fn run(traj: &Trajectory, rate_hz: f64, input: ImuInput) -> anyhow::Result<Worst
 /// The paper's block on a spinning projectile: simulate to MCAP, replay
 /// through both chains, report.
 fn accelerometric(out_dir: &Path) -> anyhow::Result<()> {
+    use super::args::RateArg;
     use super::replay::{self, print_summary};
     use super::simulate::{SimulationSpec, simulate_to};
-    use super::strapdown::RateArg;
     use abins_replay::GeometryFile;
     use abins_sensor_model::{ArrayGeometry, ErrorSpec, GyroErrorSpec};
 

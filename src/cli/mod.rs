@@ -1,5 +1,6 @@
 //! Command-line interface: argument types and dispatch.
 
+mod args;
 mod bounds;
 mod calibrate;
 mod demo;

@@ -2,12 +2,12 @@
 //! chain and, where the log has gyros, the gyro-based chain; an output MCAP
 //! and a report directory.
 
+use super::args::{EarthArgs, RateArg};
 use super::init::InitArgs;
-use super::simulate::{SCENARIO_METADATA, TIMING_METADATA};
-use super::strapdown::{EarthArgs, RateArg};
 use crate::report::{Comparison, ReportWriter, Row};
 use abins_navigation::NavState;
 use abins_pipeline::{ChainErrors, Chains, SolverChoice, Step, build_rate_stage};
+use abins_replay::names::{SCENARIO_METADATA, TIMING_METADATA};
 use abins_replay::ros2::{Header, NavSatFix, QuaternionStamped, TwistStamped, Vector3Stamped};
 use abins_replay::{
     ArrayLogReader, ArraySample, ChannelId, CsvArrayReader, GeometryFile, McapOut, ReaderOptions, ReplayStats,

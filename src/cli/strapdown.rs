@@ -1,8 +1,9 @@
 //! `abins strapdown`: the gyro-based chain on a user's IMU CSV log.
 
+use super::args::{EarthArgs, RateArg};
 use super::init::InitArgs;
-use abins_attitude::{IncrementAlgorithm, RateAlgorithm};
-use abins_navigation::{EarthModel, GravityModel, ImuInput, Strapdown, level};
+use abins_attitude::IncrementAlgorithm;
+use abins_navigation::{ImuInput, Strapdown, level};
 use abins_replay::{ImuCsvReader, ImuForm, ImuRecord, NavCsvWriter};
 use anyhow::{Context, bail};
 use clap::ValueEnum;
@@ -27,40 +28,6 @@ pub struct Args {
     level: Option<f64>,
 }
 
-/// The Earth the commands that integrate navigate over.
-#[derive(Debug, Clone, clap::Args)]
-pub struct EarthArgs {
-    /// Earth model: rotating WGS-84 ellipsoid, or flat non-rotating (lab data).
-    #[arg(long, value_enum, default_value_t = EarthArg::Wgs84)]
-    pub earth: EarthArg,
-    /// Normal-gravity height model (WGS-84 free-air, or the linear `1 - 2h/a` of pyins).
-    #[arg(long, value_enum, default_value_t = GravityArg::Wgs84)]
-    pub gravity: GravityArg,
-    /// Gravity for --earth flat, m/s².
-    #[arg(long, default_value_t = 9.80665, value_name = "MPS2")]
-    pub flat_gravity: f64,
-}
-
-impl Default for EarthArgs {
-    fn default() -> Self {
-        EarthArgs { earth: EarthArg::Wgs84, gravity: GravityArg::Wgs84, flat_gravity: 9.80665 }
-    }
-}
-
-impl EarthArgs {
-    pub fn earth_model(&self) -> EarthModel {
-        match self.earth {
-            EarthArg::Wgs84 => EarthModel::Wgs84 {
-                gravity: match self.gravity {
-                    GravityArg::Wgs84 => GravityModel::Wgs84,
-                    GravityArg::LinearHeight => GravityModel::LinearHeight,
-                },
-            },
-            EarthArg::Flat => EarthModel::FlatLocal { gravity_mps2: self.flat_gravity },
-        }
-    }
-}
-
 /// Earth model and algorithm choices of `abins strapdown`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct ChainArgs {
@@ -74,18 +41,6 @@ pub struct ChainArgs {
     pub rate_algorithm: RateArg,
 }
 
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum EarthArg {
-    Wgs84,
-    Flat,
-}
-
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum GravityArg {
-    Wgs84,
-    LinearHeight,
-}
-
 // The CLI spells the algorithms as the literature does.
 #[allow(clippy::enum_variant_names)]
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -93,21 +48,6 @@ pub enum IncrementArg {
     OneSample,
     TwoSample,
     ThreeSample,
-}
-
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum RateArg {
-    Linear,
-    Quadratic,
-}
-
-impl RateArg {
-    pub fn algorithm(self) -> RateAlgorithm {
-        match self {
-            RateArg::Linear => RateAlgorithm::Linear,
-            RateArg::Quadratic => RateAlgorithm::Quadratic,
-        }
-    }
 }
 
 impl ChainArgs {

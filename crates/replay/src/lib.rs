@@ -13,6 +13,7 @@ mod mcap_guard;
 mod mcap_in;
 mod mcap_info;
 mod mcap_out;
+pub mod names;
 pub mod output;
 pub mod ros2;
 mod schema_check;
