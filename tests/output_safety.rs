@@ -142,6 +142,13 @@ fn regress_a_report_directory_is_replaced_whole_or_refused() {
     let o = abins(&["replay", arg(&log), "--report", arg(&mine), "--quiet"]);
     fails_with(&o, &["mine", "neither empty nor an earlier report"]);
     assert_eq!(std::fs::read_to_string(mine.join("thesis.tex")).unwrap(), "years of work");
+    // A user's own summary.json alone does not make a directory a report.
+    let json = d.join("json");
+    std::fs::create_dir(&json).unwrap();
+    std::fs::write(json.join("summary.json"), "{}").unwrap();
+    let o = abins(&["replay", arg(&log), "--report", arg(&json), "--quiet"]);
+    fails_with(&o, &["json", "neither empty nor an earlier report"]);
+    assert_eq!(std::fs::read_to_string(json.join("summary.json")).unwrap(), "{}");
     // A report directory holding the input, or the MCAP output.
     let o = abins(&["replay", arg(&log), "--report", arg(&d), "--quiet"]);
     fails_with(&o, &["holds the input"]);

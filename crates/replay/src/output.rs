@@ -141,10 +141,13 @@ pub fn commit_all(staged: Vec<Staged>) -> Result<(), ReplayError> {
 }
 
 /// Whether an existing directory may be replaced by a report: it is empty
-/// or holds an earlier report (its `summary.json` or marker).
+/// or holds an earlier report (the marker, or, from versions before it,
+/// both `summary.json` and `timeseries.csv`).
 fn replaceable_report_dir(dir: &Path) -> Result<bool, ReplayError> {
     let mut entries = std::fs::read_dir(dir).map_err(io_err(dir))?;
-    Ok(entries.next().is_none() || dir.join(REPORT_MARKER).is_file() || dir.join("summary.json").is_file())
+    let earlier_report = dir.join(REPORT_MARKER).is_file()
+        || (dir.join("summary.json").is_file() && dir.join("timeseries.csv").is_file());
+    Ok(entries.next().is_none() || earlier_report)
 }
 
 /// The file that marks a directory as an abins report.
