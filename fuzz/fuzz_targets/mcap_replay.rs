@@ -51,7 +51,8 @@ impl Run {
         };
         let earth = EarthModel::Wgs84 { gravity: Default::default() };
         let chains =
-            Chains::try_new(stage, initial, earth, Default::default(), true, 1e-3).expect("valid initial state");
+            Chains::try_new(stage, initial, earth, Default::default(), true, abins_pipeline::FIRST_SAMPLE_DT_S)
+                .expect("valid initial state");
         Run { chains: Some(chains), pushed: 0, out: 0, last_time_s: None }
     }
 

@@ -363,6 +363,7 @@ struct PassSample {
 /// One sample of the calibration log, corrected by the static calibration.
 struct LogSample {
     time_s: f64,
+    stamp_ns: i64,
     readings: Vec<f64>,
     gyro_b: Option<Vector3<f64>>,
     gyro_saturated: bool,
@@ -397,6 +398,7 @@ impl PassInput {
             });
             samples.push(LogSample {
                 time_s: s.time_s,
+                stamp_ns: s.stamp_ns,
                 readings: s.readings_mps2,
                 gyro_b: s.gyro_truth_b.map(|w| w - gyro_bias_b),
                 gyro_saturated: s.gyro_saturated,
@@ -410,7 +412,7 @@ impl PassInput {
     /// `abins replay --smooth` runs it (gyros for the sign at the first
     /// sample only).
     fn run(&self, p: &PassSettings) -> anyhow::Result<Vec<PassSample>> {
-        use abins_pipeline::{RATE_BANDS_DPS, RateStage};
+        use abins_pipeline::{FIRST_SAMPLE_DT_S, RATE_BANDS_DPS, RateStage};
         let Some(first) = self.samples.first() else { return Ok(Vec::new()) };
         let sigmas: Vec<f64> = match &p.sigma_scales {
             Some(f) => f.iter().map(|f| f * p.sigma_mps2).collect(),
@@ -447,23 +449,9 @@ impl PassInput {
                 index,
             });
         };
-        let mut last = None;
-        let mut released = 0;
-        for s in &self.samples {
-            let dt = last.map_or(1e-3, |t| s.time_s - t);
-            last = Some(s.time_s);
-            let ages = s.ages.as_deref().filter(|_| p.clock);
-            stage.push(&s.readings, ages, dt).with_context(|| format!("recursive solver at t = {} s", s.time_s))?;
-            while let Some(sol) = stage.pop() {
-                take(released, sol);
-                released += 1;
-            }
-        }
-        stage.finish().context("smoothing the last samples")?;
-        while let Some(sol) = stage.pop() {
-            take(released, sol);
-            released += 1;
-        }
+        let samples =
+            self.samples.iter().map(|s| (s.time_s, s.stamp_ns, &s.readings[..], s.ages.as_deref().filter(|_| p.clock)));
+        stage.run(samples, FIRST_SAMPLE_DT_S, &mut take)?;
         Ok(out)
     }
 }

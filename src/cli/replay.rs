@@ -684,7 +684,7 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         a.earth.earth_model(),
         a.rate_algorithm.algorithm(),
         first.gyro_b.is_some(),
-        1e-3,
+        abins_pipeline::FIRST_SAMPLE_DT_S,
     )?
     .with_accel_delay(accel_delay_s);
 

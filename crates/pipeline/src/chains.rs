@@ -160,6 +160,10 @@ fn recursive_builder(
 /// passes, samples.
 pub const DEFAULT_SMOOTH_LAG_SAMPLES: usize = 32;
 
+/// Interval assumed before the first sample of a log, s (it has no
+/// predecessor; only the recursive estimator's first prediction uses it).
+pub const FIRST_SAMPLE_DT_S: f64 = 1e-3;
+
 /// The rate stage of [`Chains`]: [`build_solver`]'s solver, or with
 /// `smooth_lag` (samples) the recursive estimator's fixed-lag smoother.
 pub fn build_rate_stage(
@@ -308,6 +312,36 @@ impl RateStage {
             RateStage::Direct { .. } => Ok(()),
             RateStage::Smoothed(s) => s.finish(),
         }
+    }
+
+    /// Run a whole log through the stage: each sample is (its time, s, for
+    /// messages; its stamp, ns, for the interval; readings; the chips' ages),
+    /// and `take(index, solution)` gets every solution in sample order as
+    /// it is released (all of them by the end). The first sample's
+    /// interval is `first_dt_s`.
+    pub fn run<'a>(
+        &mut self,
+        samples: impl IntoIterator<Item = (f64, i64, &'a [f64], Option<&'a [f64]>)>,
+        first_dt_s: f64,
+        mut take: impl FnMut(usize, RateSolution),
+    ) -> Result<(), PipelineError> {
+        let mut last_ns = None;
+        let mut released = 0;
+        for (time_s, stamp_ns, readings, ages) in samples {
+            let dt = last_ns.map_or(first_dt_s, |t| (stamp_ns - t) as f64 * 1e-9);
+            last_ns = Some(stamp_ns);
+            self.push(readings, ages, dt).map_err(|source| PipelineError::Rate { time_s, source })?;
+            while let Some(sol) = self.pop() {
+                take(released, sol);
+                released += 1;
+            }
+        }
+        self.finish().map_err(|e| PipelineError::solver("smoothing the last samples", e))?;
+        while let Some(sol) = self.pop() {
+            take(released, sol);
+            released += 1;
+        }
+        Ok(())
     }
 }
 

@@ -53,8 +53,8 @@ mod chains;
 
 pub use bands::{BandSummary, CRB_STRIDE, RATE_BANDS_DPS, RateBands};
 pub use chains::{
-    ChainErrors, Chains, DEFAULT_SMOOTH_LAG_SAMPLES, ErrorStat, RateStage, RecursiveTuning, SolverChoice, Step,
-    build_rate_stage, build_solver,
+    ChainErrors, Chains, DEFAULT_SMOOTH_LAG_SAMPLES, ErrorStat, FIRST_SAMPLE_DT_S, RateStage, RecursiveTuning,
+    SolverChoice, Step, build_rate_stage, build_solver,
 };
 
 /// What can go wrong composing or running the chains.

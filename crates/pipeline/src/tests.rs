@@ -129,3 +129,21 @@ fn chain_errors_read_the_state_difference() {
     assert!((e.horizontal_m.max - 6.36).abs() < 0.05, "{}", e.horizontal_m.max);
     assert!(e.vertical_m.max < 1e-6);
 }
+
+#[test]
+fn rate_stage_run_releases_every_solution_in_order() {
+    let (g, readings, _) = at_rest();
+    for lag in [1, 5, 50] {
+        let filter = Recursive::builder(&g).reading_sigma(0.01).build().unwrap();
+        let mut stage = RateStage::Smoothed(Box::new(FixedLagSmoother::new(filter, lag).unwrap()));
+        let samples = (0..40i64).map(|k| (k as f64 * 1e-3, k * 1_000_000, &readings[..], None));
+        let mut seen = Vec::new();
+        stage
+            .run(samples, crate::FIRST_SAMPLE_DT_S, |i, sol| {
+                assert!(sol.f_o_b.iter().all(|x| x.is_finite()));
+                seen.push(i);
+            })
+            .unwrap();
+        assert_eq!(seen, (0..40).collect::<Vec<_>>(), "lag {lag}");
+    }
+}
