@@ -11,8 +11,12 @@
 //!
 //! Grouping: IMU topics (`sensor_msgs/msg/Imu`), the array topic
 //! (`abins_msgs/msg/AccelerometerArray`) and the reference gyro
-//! (`sensor_msgs/msg/Imu`) are matched by `header.stamp` within
-//! [`ReaderOptions::stamp_tolerance_s`] of the first message of a group.
+//! (`sensor_msgs/msg/Imu`) are matched by `header.stamp` (integer ns) to the
+//! nearest open group that still lacks the topic, within
+//! [`ReaderOptions::stamp_tolerance_s`] of the group's first message; the
+//! tolerance is capped at half of every topic's sample period (the median
+//! of its first 16 intervals), so a sensor's next sample never joins the
+//! group of its previous one.
 //! A group is emitted once every accelerometer topic has contributed (and
 //! the reference gyro, if configured, has too; a group that gets all its
 //! accelerometers but no gyro before it leaves the window is emitted with
