@@ -84,15 +84,15 @@ pub struct ClosedFormSixRadialBuilder {
 impl ClosedFormSixRadialBuilder {
     /// White-noise σ of each reading, m/s² (default 1e-3). Sets the
     /// covariance in [`Quality`] and the weights of the sign logic.
-    pub fn reading_sigma(mut self, sigma_m_s2: f64) -> Self {
-        self.reading_sigma = sigma_m_s2;
+    pub fn reading_sigma(mut self, sigma_mps2: f64) -> Self {
+        self.reading_sigma = sigma_mps2;
         self
     }
 
     /// Bound `Δ_A^max` on each reading's total error, m/s², for the
     /// effective-use flag (SPEC §4, eq. 6); default `3 · reading_sigma`.
-    pub fn error_bound(mut self, delta_m_s2: f64) -> Self {
-        self.error_bound = Some(delta_m_s2);
+    pub fn error_bound(mut self, delta_mps2: f64) -> Self {
+        self.error_bound = Some(delta_mps2);
         self
     }
 

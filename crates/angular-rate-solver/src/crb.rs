@@ -31,16 +31,16 @@ pub fn phi(omega: &Vector3<f64>, r: &Vector3<f64>) -> SMatrix<f64, 3, 9> {
 /// (one σ_g in rad/s per triad).
 pub fn fisher_single_axis(
     geometry: &ArrayGeometry,
-    sigmas_m_s2: &[f64],
+    sigmas_mps2: &[f64],
     omega_ib_b: &Vector3<f64>,
     gyro_sigmas_rad_s: &[f64],
 ) -> Result<Matrix9, SolverError> {
-    if sigmas_m_s2.len() != geometry.len() {
-        return Err(SolverError::ElementCount { expected: geometry.len(), got: sigmas_m_s2.len() });
+    if sigmas_mps2.len() != geometry.len() {
+        return Err(SolverError::ElementCount { expected: geometry.len(), got: sigmas_mps2.len() });
     }
     check_omega(omega_ib_b)?;
     let mut f = Matrix9::zeros();
-    for (el, &s) in geometry.elements().iter().zip(sigmas_m_s2) {
+    for (el, &s) in geometry.elements().iter().zip(sigmas_mps2) {
         let s = positive("sigma", s)?;
         let row = el.axis.transpose() * phi(omega_ib_b, &el.position_m);
         f += row.transpose() * row / (s * s);
@@ -53,11 +53,11 @@ pub fn fisher_single_axis(
 /// all), plus optional gyro triads.
 pub fn fisher_triads(
     positions_m: &[Vector3<f64>],
-    sigma_m_s2: f64,
+    sigma_mps2: f64,
     omega_ib_b: &Vector3<f64>,
     gyro_sigmas_rad_s: &[f64],
 ) -> Result<Matrix9, SolverError> {
-    let s = positive("sigma", sigma_m_s2)?;
+    let s = positive("sigma", sigma_mps2)?;
     check_omega(omega_ib_b)?;
     let mut f = Matrix9::zeros();
     for r in positions_m {
@@ -94,21 +94,21 @@ pub fn crb_from_fisher(fisher: &Matrix9) -> Result<Matrix9, SolverError> {
 /// CRB of `(ω, ε, s)` for single-axis elements (see [`fisher_single_axis`]).
 pub fn crb_single_axis(
     geometry: &ArrayGeometry,
-    sigmas_m_s2: &[f64],
+    sigmas_mps2: &[f64],
     omega_ib_b: &Vector3<f64>,
     gyro_sigmas_rad_s: &[f64],
 ) -> Result<Matrix9, SolverError> {
-    crb_from_fisher(&fisher_single_axis(geometry, sigmas_m_s2, omega_ib_b, gyro_sigmas_rad_s)?)
+    crb_from_fisher(&fisher_single_axis(geometry, sigmas_mps2, omega_ib_b, gyro_sigmas_rad_s)?)
 }
 
 /// CRB of `(ω, ε, s)` for triads (see [`fisher_triads`]).
 pub fn crb_triads(
     positions_m: &[Vector3<f64>],
-    sigma_m_s2: f64,
+    sigma_mps2: f64,
     omega_ib_b: &Vector3<f64>,
     gyro_sigmas_rad_s: &[f64],
 ) -> Result<Matrix9, SolverError> {
-    crb_from_fisher(&fisher_triads(positions_m, sigma_m_s2, omega_ib_b, gyro_sigmas_rad_s)?)
+    crb_from_fisher(&fisher_triads(positions_m, sigma_mps2, omega_ib_b, gyro_sigmas_rad_s)?)
 }
 
 /// CRB of `(ω, ε, s)` for single-axis elements whose chips' samples were
@@ -118,13 +118,13 @@ pub fn crb_triads(
 /// complement on `θ` (the information `v` leaves for `θ`).
 pub fn crb_single_axis_aged(
     geometry: &ArrayGeometry,
-    sigmas_m_s2: &[f64],
+    sigmas_mps2: &[f64],
     omega_ib_b: &Vector3<f64>,
     ages_s: &[f64],
     sigma_v_mps3: Option<f64>,
 ) -> Result<Matrix9, SolverError> {
-    if sigmas_m_s2.len() != geometry.len() {
-        return Err(SolverError::ElementCount { expected: geometry.len(), got: sigmas_m_s2.len() });
+    if sigmas_mps2.len() != geometry.len() {
+        return Err(SolverError::ElementCount { expected: geometry.len(), got: sigmas_mps2.len() });
     }
     if ages_s.len() != geometry.triads().len() {
         return Err(SolverError::ElementCount { expected: geometry.triads().len(), got: ages_s.len() });
@@ -132,10 +132,10 @@ pub fn crb_single_axis_aged(
     check_omega(omega_ib_b)?;
     if sigma_v_mps3.is_none() && ages_s.iter().all(|&t| t == 0.0) {
         // No clock term: nothing to project out.
-        return crb_single_axis(geometry, sigmas_m_s2, omega_ib_b, &[]);
+        return crb_single_axis(geometry, sigmas_mps2, omega_ib_b, &[]);
     }
     let mut f = SMatrix::<f64, 12, 12>::zeros();
-    for (i, (el, &s)) in geometry.elements().iter().zip(sigmas_m_s2).enumerate() {
+    for (i, (el, &s)) in geometry.elements().iter().zip(sigmas_mps2).enumerate() {
         let s = positive("sigma", s)?;
         let mut row = SMatrix::<f64, 1, 12>::zeros();
         row.fixed_columns_mut::<9>(0).copy_from(&(el.axis.transpose() * phi(omega_ib_b, &el.position_m)));

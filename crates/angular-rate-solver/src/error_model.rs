@@ -16,15 +16,15 @@ use crate::common::positive;
 
 /// Paper's first-order bound on `|δω_x|` (SPEC §4, eq. 3):
 /// `3Δ / (2ρ|ω_x|)`, rad/s.
-pub fn paper_rate_error_bound(delta_m_s2: f64, rho_m: f64, omega_x_rad_s: f64) -> Result<f64, SolverError> {
-    let (d, r, w) = checked(delta_m_s2, rho_m, omega_x_rad_s.abs())?;
+pub fn paper_rate_error_bound(delta_mps2: f64, rho_m: f64, omega_x_rad_s: f64) -> Result<f64, SolverError> {
+    let (d, r, w) = checked(delta_mps2, rho_m, omega_x_rad_s.abs())?;
     Ok(3.0 * d / (2.0 * r * w))
 }
 
 /// Tight first-order bound on `|δω_x|` (SPEC §4): `3Δ / (4ρ|ω_x|)`, rad/s,
 /// half the paper's.
-pub fn tight_rate_error_bound(delta_m_s2: f64, rho_m: f64, omega_x_rad_s: f64) -> Result<f64, SolverError> {
-    let (d, r, w) = checked(delta_m_s2, rho_m, omega_x_rad_s.abs())?;
+pub fn tight_rate_error_bound(delta_mps2: f64, rho_m: f64, omega_x_rad_s: f64) -> Result<f64, SolverError> {
+    let (d, r, w) = checked(delta_mps2, rho_m, omega_x_rad_s.abs())?;
     Ok(3.0 * d / (4.0 * r * w))
 }
 
@@ -33,8 +33,8 @@ pub fn tight_rate_error_bound(delta_m_s2: f64, rho_m: f64, omega_x_rad_s: f64) -
 /// `max(|ω_x| − sqrt(max(ω_x² − q, 0)), sqrt(ω_x² + q) − |ω_x|)`; the first
 /// (downward) branch dominates, and exceeds the first-order
 /// `q/(2|ω_x|)` by the remainder `q²/(8|ω_x|³) + O(q³/|ω_x|⁵)`.
-pub fn exact_rate_error_bound(delta_m_s2: f64, rho_m: f64, omega_x_rad_s: f64) -> Result<f64, SolverError> {
-    let (d, r, w) = checked(delta_m_s2, rho_m, omega_x_rad_s.abs())?;
+pub fn exact_rate_error_bound(delta_mps2: f64, rho_m: f64, omega_x_rad_s: f64) -> Result<f64, SolverError> {
+    let (d, r, w) = checked(delta_mps2, rho_m, omega_x_rad_s.abs())?;
     let q = 3.0 * d / (2.0 * r);
     let down = w - (w * w - q).max(0.0).sqrt();
     let up = (w * w + q).sqrt() - w;
@@ -43,29 +43,29 @@ pub fn exact_rate_error_bound(delta_m_s2: f64, rho_m: f64, omega_x_rad_s: f64) -
 
 /// Minimum `|ω_x|` for an allowed error `Δω*` with the paper's bound
 /// (SPEC §4, eq. 4): `3Δ / (2ρΔω*)`, rad/s.
-pub fn min_rate_for_error(delta_m_s2: f64, rho_m: f64, allowed_error_rad_s: f64) -> Result<f64, SolverError> {
-    let (d, r, e) = checked(delta_m_s2, rho_m, allowed_error_rad_s)?;
+pub fn min_rate_for_error(delta_mps2: f64, rho_m: f64, allowed_error_rad_s: f64) -> Result<f64, SolverError> {
+    let (d, r, e) = checked(delta_mps2, rho_m, allowed_error_rad_s)?;
     Ok(3.0 * d / (2.0 * r * e))
 }
 
 /// The curve of eq. 5 (SPEC §4): `ω_min(Δω*) = max(3Δ/(2ρΔω*), 2Δω*)`,
 /// the least rate at which the error is at most `Δω*` and at most half the
 /// rate; rad/s.
-pub fn min_rate_curve(delta_m_s2: f64, rho_m: f64, allowed_error_rad_s: f64) -> Result<f64, SolverError> {
+pub fn min_rate_curve(delta_mps2: f64, rho_m: f64, allowed_error_rad_s: f64) -> Result<f64, SolverError> {
     let e = allowed_error_rad_s;
-    Ok(min_rate_for_error(delta_m_s2, rho_m, e)?.max(2.0 * e))
+    Ok(min_rate_for_error(delta_mps2, rho_m, e)?.max(2.0 * e))
 }
 
 /// The minimiser of eq. 5: `Δω** = sqrt(3Δ/(4ρ))`, rad/s (SPEC §4).
-pub fn optimal_allowed_error(delta_m_s2: f64, rho_m: f64) -> Result<f64, SolverError> {
-    let (d, r, _) = checked(delta_m_s2, rho_m, 1.0)?;
+pub fn optimal_allowed_error(delta_mps2: f64, rho_m: f64) -> Result<f64, SolverError> {
+    let (d, r, _) = checked(delta_mps2, rho_m, 1.0)?;
     Ok((3.0 * d / (4.0 * r)).sqrt())
 }
 
 /// Eq. 6 (SPEC §4): `ω_min,min = sqrt(3Δ/ρ)`, rad/s, the least rate at
 /// which the accelerometric estimate is useful at all.
-pub fn min_min_rate(delta_m_s2: f64, rho_m: f64) -> Result<f64, SolverError> {
-    let (d, r, _) = checked(delta_m_s2, rho_m, 1.0)?;
+pub fn min_min_rate(delta_mps2: f64, rho_m: f64) -> Result<f64, SolverError> {
+    let (d, r, _) = checked(delta_mps2, rho_m, 1.0)?;
     Ok((3.0 * d / r).sqrt())
 }
 
@@ -88,15 +88,15 @@ pub fn required_accuracy(rho_m: f64, min_rate_rad_s: f64, allowed_error_rad_s: f
 /// The region of effective use (SPEC §4, Fig. 3): true when the point
 /// `(Δω*, |ω|)` lies on or above the curve of eq. 5 (paper's bound).
 /// Invalid inputs give `false`.
-pub fn in_effective_use_region(delta_m_s2: f64, rho_m: f64, allowed_error_rad_s: f64, omega_rad_s: f64) -> bool {
-    min_rate_curve(delta_m_s2, rho_m, allowed_error_rad_s).is_ok_and(|m| omega_rad_s.abs() >= m)
+pub fn in_effective_use_region(delta_mps2: f64, rho_m: f64, allowed_error_rad_s: f64, omega_rad_s: f64) -> bool {
+    min_rate_curve(delta_mps2, rho_m, allowed_error_rad_s).is_ok_and(|m| omega_rad_s.abs() >= m)
 }
 
 /// One row of the paper's Table 1 (SPEC §4).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Table1Row {
     /// Accelerometer error bound `Δ_A^max`, m/s².
-    pub delta_m_s2: f64,
+    pub delta_mps2: f64,
     /// `ω_min,min = sqrt(3Δ/ρ)` (eq. 6), rad/s.
     pub omega_min_min_rad_s: f64,
 }
@@ -121,8 +121,8 @@ pub const PAPER_TABLE1: [(f64, f64); 10] = [
 
 /// The paper's Table 1: `ω_min,min` (eq. 6) for each `Δ_A^max` at radius
 /// `rho_m` (the paper uses ρ = 0.1 m).
-pub fn table1(rho_m: f64, deltas_m_s2: &[f64]) -> Result<Vec<Table1Row>, SolverError> {
-    deltas_m_s2.iter().map(|&d| Ok(Table1Row { delta_m_s2: d, omega_min_min_rad_s: min_min_rate(d, rho_m)? })).collect()
+pub fn table1(rho_m: f64, deltas_mps2: &[f64]) -> Result<Vec<Table1Row>, SolverError> {
+    deltas_mps2.iter().map(|&d| Ok(Table1Row { delta_mps2: d, omega_min_min_rad_s: min_min_rate(d, rho_m)? })).collect()
 }
 
 fn checked(a: f64, b: f64, c: f64) -> Result<(f64, f64, f64), SolverError> {

@@ -75,14 +75,14 @@ impl RecursiveBuilder {
     }
 
     /// One white-noise σ for every reading, m/s² (default 1e-3).
-    pub fn reading_sigma(mut self, sigma_m_s2: f64) -> Self {
-        self.reading_sigma = sigma_m_s2;
+    pub fn reading_sigma(mut self, sigma_mps2: f64) -> Self {
+        self.reading_sigma = sigma_mps2;
         self
     }
 
     /// One σ per element (geometry order), m/s².
-    pub fn reading_sigmas(mut self, sigmas_m_s2: &[f64]) -> Self {
-        self.reading_sigmas = Some(sigmas_m_s2.to_vec());
+    pub fn reading_sigmas(mut self, sigmas_mps2: &[f64]) -> Self {
+        self.reading_sigmas = Some(sigmas_mps2.to_vec());
         self
     }
 

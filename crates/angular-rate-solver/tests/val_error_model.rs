@@ -69,7 +69,7 @@ fn val_table1_reproduced() {
     let deltas: Vec<f64> = table.iter().map(|r| r.0).collect();
     let rows = table1(0.1, &deltas).unwrap();
     for (row, &(d, deg)) in rows.iter().zip(&table) {
-        assert_eq!(row.delta_m_s2, d);
+        assert_eq!(row.delta_mps2, d);
         let ours = row.omega_min_min_rad_s.to_degrees();
         assert!((ours - deg).abs() <= 1e-3 * deg, "Δ={d}: {ours} vs {deg}");
     }

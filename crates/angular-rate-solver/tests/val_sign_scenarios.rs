@@ -15,7 +15,7 @@ const SIGMA: f64 = 1e-3;
 /// Per-component limit of effective use, SPEC §4 eq. 6 with Δ = 3σ and
 /// ρ = 0.1 m: √(3 · 3e-3 / 0.1) = 0.3 rad/s. Below it the magnitude is not
 /// resolved, so neither is its sign.
-const COMPONENT_LIMIT_RADPS: f64 = 0.3;
+const COMPONENT_LIMIT_RAD_S: f64 = 0.3;
 
 /// Fraction of samples with all scored signs right, and how many scored
 /// components had a sign other than at t = 0 (so the test is not passed by
@@ -45,9 +45,9 @@ fn fraction_correct(
         let w = solver.step(&readings, 1.0 / RATE_HZ).unwrap().omega_ib_b;
         let w_true = truth.omega_ib_b;
         correct +=
-            (0..3).all(|i| w_true[i].abs() < COMPONENT_LIMIT_RADPS || w[i].signum() == w_true[i].signum()) as usize;
+            (0..3).all(|i| w_true[i].abs() < COMPONENT_LIMIT_RAD_S || w[i].signum() == w_true[i].signum()) as usize;
         changed += (0..3)
-            .filter(|&i| w_true[i].abs() >= COMPONENT_LIMIT_RADPS && w_true[i].signum() != w0[i].signum())
+            .filter(|&i| w_true[i].abs() >= COMPONENT_LIMIT_RAD_S && w_true[i].signum() != w0[i].signum())
             .count();
     }
     (correct as f64 / n as f64, changed)

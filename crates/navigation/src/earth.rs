@@ -16,7 +16,7 @@ pub const E2: f64 = FLATTENING * (2.0 - FLATTENING);
 /// Semi-minor axis `b = a (1 − f)`, m.
 pub const B_M: f64 = A_M * (1.0 - FLATTENING);
 /// Earth rotation rate `ω_ie`, rad/s.
-pub const OMEGA_IE_RADPS: f64 = 7.292_115e-5;
+pub const OMEGA_IE_RAD_S: f64 = 7.292_115e-5;
 /// Earth gravitational constant `GM`, m³/s².
 pub const GM_M3PS2: f64 = 3.986_004_418e14;
 /// Normal gravity on the equator `γ_e`, m/s².
@@ -27,7 +27,7 @@ pub const GAMMA_POLE_MPS2: f64 = 9.832_184_937_8;
 /// Somigliana's constant `k = (b γ_p − a γ_e) / (a γ_e)`.
 const SOMIGLIANA_K: f64 = (B_M * GAMMA_POLE_MPS2 - A_M * GAMMA_EQUATOR_MPS2) / (A_M * GAMMA_EQUATOR_MPS2);
 /// `m = ω² a² b / GM`, the ratio of centrifugal to gravitational force on the equator.
-const M_RATIO: f64 = OMEGA_IE_RADPS * OMEGA_IE_RADPS * A_M * A_M * B_M / GM_M3PS2;
+const M_RATIO: f64 = OMEGA_IE_RAD_S * OMEGA_IE_RAD_S * A_M * A_M * B_M / GM_M3PS2;
 
 /// How normal gravity varies with height above the ellipsoid.
 ///
@@ -98,7 +98,7 @@ impl Radii {
 
 /// Earth rotation rate `ω_ie^n` resolved in NED at latitude `lat_rad`, rad/s.
 pub fn earth_rate_n(lat_rad: f64) -> Vector3<f64> {
-    Vector3::new(OMEGA_IE_RADPS * lat_rad.cos(), 0.0, -OMEGA_IE_RADPS * lat_rad.sin())
+    Vector3::new(OMEGA_IE_RAD_S * lat_rad.cos(), 0.0, -OMEGA_IE_RAD_S * lat_rad.sin())
 }
 
 /// Transport rate `ω_en^n` (rotation of NED relative to the Earth caused by

@@ -154,7 +154,7 @@ impl Mechanization {
                 let inv_re_h = 1.0 / (re + alt_m);
                 let inv_cos = 1.0 / cos_lat;
                 Local {
-                    omega_ie_n: Vector3::new(earth::OMEGA_IE_RADPS * cos_lat, 0.0, -earth::OMEGA_IE_RADPS * sin_lat),
+                    omega_ie_n: Vector3::new(earth::OMEGA_IE_RAD_S * cos_lat, 0.0, -earth::OMEGA_IE_RAD_S * sin_lat),
                     omega_en_n: Vector3::new(
                         v_n.y * inv_re_h,
                         -v_n.x * inv_rn_h,

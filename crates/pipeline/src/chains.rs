@@ -234,8 +234,8 @@ pub struct ChainErrors {
 
 impl ChainErrors {
     /// Accumulate one sample's differences.
-    pub fn add(&mut self, rate_error_radps: Option<f64>, d: &StateDifference) {
-        if let Some(e) = rate_error_radps {
+    pub fn add(&mut self, rate_error_rad_s: Option<f64>, d: &StateDifference) {
+        if let Some(e) = rate_error_rad_s {
             self.rate_dps.add(e.to_degrees());
         }
         self.attitude_deg.add(d.attitude_angle_rad().to_degrees());

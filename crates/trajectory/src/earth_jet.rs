@@ -5,7 +5,7 @@
 //! rounding; `val_earth_jets_match_navigation` keeps the two in step.
 
 use abins_navigation::earth::{
-    A_M, B_M, E2, FLATTENING, GAMMA_EQUATOR_MPS2, GAMMA_POLE_MPS2, GM_M3PS2, GravityModel, OMEGA_IE_RADPS,
+    A_M, B_M, E2, FLATTENING, GAMMA_EQUATOR_MPS2, GAMMA_POLE_MPS2, GM_M3PS2, GravityModel, OMEGA_IE_RAD_S,
 };
 
 use crate::jet::{JVec3, Jet};
@@ -13,7 +13,7 @@ use crate::jet::{JVec3, Jet};
 // The navigation crate keeps these two private; the same constant
 // expressions give bit-identical values.
 const SOMIGLIANA_K: f64 = (B_M * GAMMA_POLE_MPS2 - A_M * GAMMA_EQUATOR_MPS2) / (A_M * GAMMA_EQUATOR_MPS2);
-const M_RATIO: f64 = OMEGA_IE_RADPS * OMEGA_IE_RADPS * A_M * A_M * B_M / GM_M3PS2;
+const M_RATIO: f64 = OMEGA_IE_RAD_S * OMEGA_IE_RAD_S * A_M * A_M * B_M / GM_M3PS2;
 
 /// Meridian and prime-vertical radii `(R_N, R_E)` of a latitude jet.
 #[inline]
@@ -29,7 +29,7 @@ pub(crate) fn radii(lat: Jet) -> (Jet, Jet) {
 #[inline]
 pub(crate) fn earth_rate_n(lat: Jet) -> JVec3 {
     let (s, c) = lat.sin_cos();
-    [c * OMEGA_IE_RADPS, Jet::constant(0.0), -(s * OMEGA_IE_RADPS)]
+    [c * OMEGA_IE_RAD_S, Jet::constant(0.0), -(s * OMEGA_IE_RAD_S)]
 }
 
 /// `ω_en^n` for latitude, height and NED velocity jets, given the radii.

@@ -3,7 +3,7 @@
 use std::f64::consts::{PI, TAU};
 use std::sync::LazyLock;
 
-use abins_navigation::earth::{self, GravityModel, OMEGA_IE_RADPS};
+use abins_navigation::earth::{self, GravityModel, OMEGA_IE_RAD_S};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 use crate::TrajectoryError;
@@ -85,11 +85,11 @@ pub struct Trajectory {
     gravity: GravityModel,
     /// Upper bound on the angular frequencies present in the body-frame
     /// integrands, rad/s; sets the quadrature sub-interval.
-    rate_scale_radps: f64,
+    rate_scale_rad_s: f64,
     /// The same for the position and velocity, rad/s (used by tests to
     /// pick finite-difference steps).
     #[cfg_attr(not(test), allow(dead_code))]
-    position_scale_radps: f64,
+    position_scale_rad_s: f64,
 }
 
 /// Start point of the local displacement and the frozen radii used to map
@@ -281,8 +281,8 @@ impl Trajectory {
         origin: Origin,
         duration_s: f64,
         gravity: GravityModel,
-        rate_scale_radps: f64,
-        position_scale_radps: f64,
+        rate_scale_rad_s: f64,
+        position_scale_rad_s: f64,
     ) -> Result<Self, TrajectoryError> {
         Ok(Trajectory {
             scenario: scenario.clone(),
@@ -290,8 +290,8 @@ impl Trajectory {
             origin,
             duration_s: Check::positive("duration_s", duration_s)?,
             gravity,
-            rate_scale_radps: rate_scale_radps + OMEGA_IE_RADPS,
-            position_scale_radps,
+            rate_scale_rad_s: rate_scale_rad_s + OMEGA_IE_RAD_S,
+            position_scale_rad_s,
         })
     }
 
@@ -461,8 +461,8 @@ impl Trajectory {
 
     /// Upper bound on the angular frequencies in the body-frame rates, rad/s
     /// (sets the quadrature panel length; useful to pick sample rates).
-    pub fn rate_scale_radps(&self) -> f64 {
-        self.rate_scale_radps
+    pub fn rate_scale_rad_s(&self) -> f64 {
+        self.rate_scale_rad_s
     }
 
     /// Local NED displacement from the origin, or `None` if the position
@@ -596,14 +596,14 @@ impl Trajectory {
     /// Exact increments `∫ omega_ib_b dt` and `∫ f_b dt` over `[t0_s, t1_s]`.
     ///
     /// 8-point Gauss–Legendre on panels short enough that the body turns
-    /// at most 0.1 rad on each (see [`Trajectory::rate_scale_radps`]), so
+    /// at most 0.1 rad on each (see [`Trajectory::rate_scale_rad_s`]), so
     /// the result is exact to rounding (≈1e-15 relative) and additive over
     /// adjacent intervals. `t1_s < t0_s` gives the negated integral; the
     /// cost grows with `|t1 − t0|`, about 8 state evaluations per panel.
     /// Non-finite times give NaN.
     pub fn increment(&self, t0_s: f64, t1_s: f64) -> Increment {
         let dt = t1_s - t0_s;
-        let panels = (dt.abs() * self.rate_scale_radps / MAX_PANEL_ROTATION_RAD).ceil();
+        let panels = (dt.abs() * self.rate_scale_rad_s / MAX_PANEL_ROTATION_RAD).ceil();
         if !panels.is_finite() {
             let nan = Vector3::repeat(f64::NAN);
             return Increment { time_s: t1_s, dt_s: dt, dtheta_b: nan, dv_b: nan };

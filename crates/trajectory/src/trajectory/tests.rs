@@ -99,7 +99,7 @@ fn v3(a: [f64; 3]) -> Vector3<f64> {
 #[test]
 fn val_velocity_is_rate_of_position() {
     for (name, traj) in cases() {
-        let ps = traj.position_scale_radps;
+        let ps = traj.position_scale_rad_s;
         let h = 0.01;
         for t in times(&traj) {
             let s = traj.state_at(t);
@@ -139,7 +139,7 @@ fn val_quaternion_is_unit_to_all_orders() {
             let (_, q) = traj.state_and_raw_quaternion(t);
             let n2 = q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z;
             assert!((n2.value() - 1.0).abs() < 8.0 * EPS, "{name}: |q|² = {}", n2.value());
-            let s = traj.rate_scale_radps;
+            let s = traj.rate_scale_rad_s;
             for k in 1..=2 {
                 assert!(n2.deriv(k).abs() < 64.0 * EPS * s.powi(k as i32), "{name}: d^{k}|q|² = {}", n2.deriv(k));
             }
@@ -150,7 +150,7 @@ fn val_quaternion_is_unit_to_all_orders() {
 #[test]
 fn val_body_rate_is_rate_of_attitude() {
     for (name, traj) in cases() {
-        let s_rate = traj.rate_scale_radps;
+        let s_rate = traj.rate_scale_rad_s;
         let h = 0.004 / s_rate;
         for t in times(&traj) {
             let s = traj.state_at(t);
@@ -189,7 +189,7 @@ fn val_body_rate_is_rate_of_attitude() {
 #[test]
 fn val_angular_acceleration_is_rate_of_body_rate() {
     for (name, traj) in cases() {
-        let s_rate = traj.rate_scale_radps;
+        let s_rate = traj.rate_scale_rad_s;
         let h = 0.002 / s_rate;
         for t in times(&traj) {
             let s = traj.state_at(t);
@@ -204,7 +204,7 @@ fn val_angular_acceleration_is_rate_of_body_rate() {
 #[test]
 fn val_specific_force_matches_mechanization() {
     for (name, traj) in cases() {
-        let ps = traj.position_scale_radps;
+        let ps = traj.position_scale_rad_s;
         let h = if ps > 0.0 { (0.004 / ps).min(0.01) } else { 0.01 };
         for t in times(&traj) {
             let s = traj.state_at(t);
@@ -260,7 +260,7 @@ fn simpson(traj: &Trajectory, t0: f64, t1: f64, m: usize) -> (Vector3<f64>, Vect
 fn val_increment_matches_fine_simpson() {
     let m = 4000;
     for (name, traj) in cases() {
-        let s_rate = traj.rate_scale_radps;
+        let s_rate = traj.rate_scale_rad_s;
         for (t0, dt) in [(0.3 * traj.duration_s(), 0.01), (0.61 * traj.duration_s(), 0.1)] {
             let inc = traj.increment(t0, t0 + dt);
             assert_eq!(inc.time_s, t0 + dt);
@@ -296,7 +296,7 @@ fn val_increment_matches_fine_simpson() {
 fn val_increments_are_additive_and_antisymmetric() {
     for (name, traj) in cases() {
         let d = traj.duration_s();
-        let s_rate = traj.rate_scale_radps;
+        let s_rate = traj.rate_scale_rad_s;
         for (t0, t1, t2) in [(0.1 * d, 0.1 * d + 0.0037, 0.1 * d + 0.01), (0.4 * d, 0.45 * d, 0.47 * d)] {
             let a = traj.increment(t0, t1);
             let b = traj.increment(t1, t2);
@@ -329,11 +329,11 @@ fn val_stationary_matches_earth_model_exactly() {
         assert_eq!(s.v_n, Vector3::zeros());
         assert_eq!(s.a_n, Vector3::zeros());
         assert_relative_eq!(s.lat_rad, lat);
-        assert_relative_eq!(s.omega_ib_b, w, epsilon = 1e-15 * OMEGA_IE_RADPS);
+        assert_relative_eq!(s.omega_ib_b, w, epsilon = 1e-15 * OMEGA_IE_RAD_S);
         assert_relative_eq!(s.f_b, f, epsilon = 1e-14);
         assert_relative_eq!(s.epsilon_b, Vector3::zeros(), epsilon = 1e-25);
         let inc = traj.increment(t, t + 1.5);
-        assert_relative_eq!(inc.dtheta_b, w * 1.5, epsilon = 1e-15 * OMEGA_IE_RADPS);
+        assert_relative_eq!(inc.dtheta_b, w * 1.5, epsilon = 1e-15 * OMEGA_IE_RAD_S);
         assert_relative_eq!(inc.dv_b, f * 1.5, epsilon = 1e-13);
     }
 }
