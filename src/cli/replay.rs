@@ -10,8 +10,8 @@ use abins_pipeline::{ChainErrors, Chains, SolverChoice, Step, build_rate_stage};
 use abins_replay::names::{SCENARIO_METADATA, TIMING_METADATA};
 use abins_replay::ros2::{Header, NavSatFix, QuaternionStamped, TwistStamped, Vector3Stamped};
 use abins_replay::{
-    ArrayLogReader, ArraySample, ChannelId, CsvArrayReader, GeometryFile, McapOut, ReaderOptions, ReplayStats,
-    mcap_info,
+    ArrayLogReader, ArraySample, ChannelId, CsvArrayReader, GeometryFile, McapOut, McapSummary, ReaderOptions,
+    ReplayStats, mcap_info,
 };
 use abins_trajectory::Trajectory;
 use anyhow::{Context, bail};
@@ -520,31 +520,34 @@ fn vec3(ns: i64, frame: &str, v: Vector3<f64>) -> anyhow::Result<Vector3Stamped>
     Ok(Vector3Stamped { header: header_ns(ns, frame)?, vector: v })
 }
 
-/// The scenario a simulated log embeds, for comparing against truth.
-fn embedded_truth(path: &Path) -> anyhow::Result<Option<Trajectory>> {
-    let summary = mcap_info(path)?;
-    let Some(meta) = summary.metadata.get(SCENARIO_METADATA) else {
+/// The `toml` entry of the metadata record `name` an MCAP embeds, if any.
+fn embedded_toml<'a>(summary: &'a McapSummary, name: &str) -> anyhow::Result<Option<&'a str>> {
+    let Some(meta) = summary.metadata.get(name) else {
         return Ok(None);
     };
-    let Some(toml) = meta.get("toml") else {
-        bail!("{}: metadata `{SCENARIO_METADATA}` has no `toml` entry", path.display());
+    match meta.get("toml") {
+        Some(text) => Ok(Some(text)),
+        None => bail!("{}: metadata `{name}` has no `toml` entry", summary.path.display()),
+    }
+}
+
+/// The scenario a simulated log embeds, for comparing against truth.
+fn embedded_truth(summary: &McapSummary) -> anyhow::Result<Option<Trajectory>> {
+    let Some(toml) = embedded_toml(summary, SCENARIO_METADATA)? else {
+        return Ok(None);
     };
     let scenario = abins_trajectory::Scenario::from_toml_str(toml)
-        .with_context(|| format!("{}: embedded scenario", path.display()))?;
+        .with_context(|| format!("{}: embedded scenario", summary.path.display()))?;
     Ok(Some(Trajectory::try_new(&scenario)?))
 }
 
-/// The sample timing a simulated log embeds (SPEC §9), to score the
-/// tracked ages against.
-fn embedded_timing(path: &Path) -> anyhow::Result<Option<crate::simulate::SampleTiming>> {
-    let summary = mcap_info(path)?;
-    let Some(meta) = summary.metadata.get(TIMING_METADATA) else {
+/// The chips' sample timing a simulated log embeds (`simulate --timing`),
+/// for scoring the tracked ages against it.
+fn embedded_timing(summary: &McapSummary) -> anyhow::Result<Option<crate::simulate::SampleTiming>> {
+    let Some(text) = embedded_toml(summary, TIMING_METADATA)? else {
         return Ok(None);
     };
-    let Some(text) = meta.get("toml") else {
-        bail!("{}: metadata `{TIMING_METADATA}` has no `toml` entry", path.display());
-    };
-    let timing = toml::from_str(text).with_context(|| format!("{}: embedded sample timing", path.display()))?;
+    let timing = toml::from_str(text).with_context(|| format!("{}: embedded sample timing", summary.path.display()))?;
     Ok(Some(timing))
 }
 
@@ -592,14 +595,18 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
         .collect();
     abins_replay::refuse_clobbering(&inputs, a.out.as_deref().as_slice(), a.report.as_deref().as_slice())?;
     let is_mcap = a.input.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
-    let geometry = match (&a.geometry, is_mcap) {
+    // The summary section, read once: embedded geometry, scenario, timing.
+    let summary = if is_mcap { Some(mcap_info(&a.input)?) } else { None };
+    let geometry = match (&a.geometry, &summary) {
         (Some(g), _) => GeometryFile::load(g)?,
-        (None, true) => abins_replay::geometry_from_mcap(&a.input)?
+        (None, Some(m)) => m
+            .geometry
+            .clone()
             .with_context(|| format!("{}: no embedded geometry; give --geometry FILE", a.input.display()))?,
-        (None, false) => bail!("{}: a CSV log needs --geometry FILE", a.input.display()),
+        (None, None) => bail!("{}: a CSV log needs --geometry FILE", a.input.display()),
     };
-    let truth = if is_mcap { embedded_truth(&a.input)? } else { None };
-    let timing_truth = if is_mcap { embedded_timing(&a.input)? } else { None };
+    let truth = summary.as_ref().map(embedded_truth).transpose()?.flatten();
+    let timing_truth = summary.as_ref().map(embedded_timing).transpose()?.flatten();
     let mut age_errors = AgeErrors::default();
     let open_input = || -> anyhow::Result<Input> {
         Ok(if is_mcap {
@@ -831,14 +838,7 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
             }
             Some(c) => {
                 c.push(&solver_geometry, s)?;
-                // A direct solver holds one solution: consume after each push.
-                while let Some((mut s, ages)) = c.pop() {
-                    samples_with_ages += u64::from(ages.is_some());
-                    chains.push(s.time_s, s.stamp_ns, &s.readings, ages.as_deref())?;
-                    s.ages = ages;
-                    pending.push_back(s);
-                    consume_ready(&mut chains, &mut pending, &mut spare, &mut consume)?;
-                }
+                samples_with_ages += feed_released(c, &mut chains, &mut pending, &mut spare, &mut consume)?;
             }
         }
         if samples_read % PROGRESS_EVERY == 0 {
@@ -851,13 +851,7 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
     }
     if let Some(c) = &mut clock_stage {
         c.finish();
-        while let Some((mut s, ages)) = c.pop() {
-            samples_with_ages += u64::from(ages.is_some());
-            chains.push(s.time_s, s.stamp_ns, &s.readings, ages.as_deref())?;
-            s.ages = ages;
-            pending.push_back(s);
-            consume_ready(&mut chains, &mut pending, &mut spare, &mut consume)?;
-        }
+        samples_with_ages += feed_released(c, &mut chains, &mut pending, &mut spare, &mut consume)?;
     }
     chains.finish()?;
     consume_ready(&mut chains, &mut pending, &mut spare, &mut consume)?;
@@ -929,6 +923,27 @@ pub fn replay(a: &Args) -> anyhow::Result<Summary> {
     }
     abins_replay::commit_all(staged)?;
     Ok(summary)
+}
+
+/// Push every sample the clock stage releases (with its ages) into the
+/// chains, consuming after each push (a direct solver holds one solution);
+/// returns how many had ages.
+fn feed_released(
+    clocks: &mut ClockStage,
+    chains: &mut Chains,
+    pending: &mut VecDeque<Sample>,
+    spare: &mut Vec<Sample>,
+    consume: &mut impl FnMut(&Sample, &Step) -> anyhow::Result<()>,
+) -> anyhow::Result<u64> {
+    let mut with_ages = 0;
+    while let Some((mut s, ages)) = clocks.pop() {
+        with_ages += u64::from(ages.is_some());
+        chains.push(s.time_s, s.stamp_ns, &s.readings, ages.as_deref())?;
+        s.ages = ages;
+        pending.push_back(s);
+        consume_ready(chains, pending, spare, consume)?;
+    }
+    Ok(with_ages)
 }
 
 /// Consume, in order, every pending sample whose solution is ready.

@@ -78,8 +78,7 @@ pub fn save_calibration(path: &Path, calibration: &Calibration, source: Option<&
     let text = toml::to_string(&repr).map_err(|e| err(path, format!("cannot serialise: {e}")))?;
     let mut out = crate::output::AtomicFile::create(path)?;
     use std::io::Write;
-    out.writer()
-        .write_all(format!("# abins calibration: f = T (y - b) per triad, sensor frame, SI units.\n{text}").as_bytes())
+    out.write_all(format!("# abins calibration: f = T (y - b) per triad, sensor frame, SI units.\n{text}").as_bytes())
         .map_err(|source| ReplayError::Io { path: path.to_owned(), error: source })?;
     out.commit()
 }

@@ -29,7 +29,7 @@ impl NavCsvWriter {
     /// Start writing `path`.
     pub fn create(path: &Path) -> Result<Self, ReplayError> {
         let mut out = AtomicFile::create(path)?;
-        writeln!(out.writer(), "{NAV_HEADER}").map_err(write_err(path))?;
+        writeln!(out, "{NAV_HEADER}").map_err(write_err(path))?;
         Ok(NavCsvWriter { path: path.to_owned(), out, rows: 0 })
     }
 
@@ -37,7 +37,7 @@ impl NavCsvWriter {
     pub fn write(&mut self, s: &NavState) -> Result<(), ReplayError> {
         let (roll, pitch, heading) = euler_from_quat(&s.q_nb);
         writeln!(
-            self.out.writer(),
+            self.out,
             "{},{},{},{},{},{},{},{},{},{}",
             s.time_s,
             s.lat_rad.to_degrees(),
@@ -81,14 +81,13 @@ impl ImuCsvWriter {
             ImuForm::Rates => "time,gyro_x,gyro_y,gyro_z,accel_x,accel_y,accel_z",
             ImuForm::Increments => "time,theta_x,theta_y,theta_z,dv_x,dv_y,dv_z",
         };
-        writeln!(out.writer(), "{header}").map_err(write_err(path))?;
+        writeln!(out, "{header}").map_err(write_err(path))?;
         Ok(ImuCsvWriter { path: path.to_owned(), out })
     }
 
     /// Append one row: the time and the two triads (rate/accel or theta/dv).
     pub fn write(&mut self, time_s: f64, a: &Vector3<f64>, b: &Vector3<f64>) -> Result<(), ReplayError> {
-        writeln!(self.out.writer(), "{},{},{},{},{},{},{}", time_s, a.x, a.y, a.z, b.x, b.y, b.z)
-            .map_err(write_err(&self.path))
+        writeln!(self.out, "{},{},{},{},{},{},{}", time_s, a.x, a.y, a.z, b.x, b.y, b.z).map_err(write_err(&self.path))
     }
 
     /// Complete the file under its final name.

@@ -27,8 +27,8 @@ pub use geometry_file::{
     GEOMETRY_FORMAT, GEOMETRY_METADATA_NAME, GEOMETRY_VERSION, GeometryFile, ImuTopic, MIMU_METADATA_NAME,
 };
 pub use mcap_in::{
-    ArrayLogReader, ArraySample, GYRO_SATURATION_FRACTION, ReaderOptions, ReplayStats, SKIP_DOUBLE_IN_GROUP,
-    SKIP_INCOMPLETE_GROUP, SKIP_LATE_MESSAGE, SKIP_NON_FINITE, SKIP_REPEATED_STAMP,
+    ArrayLogReader, ArraySample, GYRO_SATURATION_FRACTION, ReaderOptions, ReplayStats, SKIP_INCOMPLETE_GROUP,
+    SKIP_LATE_MESSAGE, SKIP_NON_FINITE, SKIP_REPEATED_STAMP,
 };
 pub use mcap_info::{McapSummary, TopicSummary, geometry_from_mcap, mcap_info};
 pub use mcap_out::{ChannelId, McapOut};

@@ -46,9 +46,6 @@ pub const SKIP_NON_FINITE: &str = "non_finite_reading";
 pub const SKIP_INCOMPLETE_GROUP: &str = "incomplete_group";
 /// Skip reason: a message arrived for an instant already emitted or dropped (the message is dropped).
 pub const SKIP_LATE_MESSAGE: &str = "late_message";
-/// Skip reason: a second message of one topic fell within the stamp
-/// tolerance of the same group (the message is dropped).
-pub const SKIP_DOUBLE_IN_GROUP: &str = "double_in_group";
 
 /// Fraction of the nominal gyro range treated as saturated. A 16-bit
 /// ±2000 °/s gyro at 16.4 LSB/(°/s) tops out at 32767/16.4 = 1998 °/s, just
@@ -676,10 +673,8 @@ impl State {
         };
         let range = self.options.gyro_range_rad_s;
         let group = &mut self.groups[g];
-        if group.have[m] {
-            self.skip(SKIP_DOUBLE_IN_GROUP);
-            return Ok(());
-        }
+        // Chosen above among the groups that lack this topic, or new.
+        debug_assert!(!group.have[m]);
         group.have[m] = true;
         let saturated =
             |w: &Vector3<f64>| range.is_some_and(|r| w.iter().any(|x| x.abs() >= GYRO_SATURATION_FRACTION * r));

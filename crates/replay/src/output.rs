@@ -134,6 +134,21 @@ impl Staged {
 /// its outputs are complete, so that either all of them appear or (on a
 /// failure before) none.
 pub fn commit_all(staged: Vec<Staged>) -> Result<(), ReplayError> {
+    // Every target checked before the first rename, so that a refusal
+    // (a directory appeared where a file goes, a report target filled up
+    // meanwhile) leaves none of them committed.
+    for s in &staged {
+        match &s.kind {
+            StagedKind::File { final_path, .. } if final_path.is_dir() => {
+                return Err(ReplayError::Output {
+                    path: final_path.clone(),
+                    message: "is a directory, not a file name".into(),
+                });
+            }
+            StagedKind::Dir { final_path, .. } => check_report_target(final_path)?,
+            StagedKind::File { .. } => {}
+        }
+    }
     for s in staged {
         s.commit()?;
     }
@@ -195,12 +210,15 @@ fn swap_dir_in(temp: &Path, final_path: &Path) -> Result<(), ReplayError> {
         return Err(ReplayError::Io { path: final_path.to_owned(), error: e });
     }
     sync_dir(parent);
-    std::fs::remove_dir_all(&aside).map_err(io_err(&aside))
+    // The new report is in place; an earlier one that cannot be removed is
+    // left hidden beside it rather than failing the run's other commits.
+    let _ = std::fs::remove_dir_all(&aside);
+    Ok(())
 }
 
 /// An output file written under a unique temporary name next to its final
-/// name and renamed by [`AtomicFile::commit`] (or staged by
-/// [`AtomicFile::stage`]). Dropped without either, the temporary file is
+/// name (write to it: it is `Write + Seek`, buffered) and renamed by
+/// [`AtomicFile::commit`] (or staged by [`AtomicFile::stage`]). Dropped without either, the temporary file is
 /// removed, so a failed run leaves nothing that looks complete.
 #[derive(Debug)]
 pub struct AtomicFile {
@@ -229,11 +247,6 @@ impl AtomicFile {
         let temp_path = file.path().to_owned();
         list.push(temp_path.clone());
         Ok(AtomicFile { final_path: path.to_owned(), temp_path, writer: Some(BufWriter::new(file)) })
-    }
-
-    /// The writer for the content.
-    pub fn writer(&mut self) -> &mut impl Write {
-        self.writer.as_mut().expect("writer taken only by stage")
     }
 
     /// The file it will become.
