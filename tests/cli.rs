@@ -225,7 +225,7 @@ fn regress_strapdown_reads_mcap_imu_logs_like_their_csv_twin() {
         match m.channel.topic.as_str() {
             "/abins/gyro/odometry" => {
                 let o = Odometry::decode(&m.data).unwrap();
-                assert_eq!((o.header.frame_id.as_str(), o.child_frame_id.as_str()), ("odom", "abins_gyro/base_link"));
+                assert_eq!((&*o.header.frame_id, &*o.child_frame_id), ("odom", "abins_gyro/base_link"));
                 assert_eq!(o.header.stamp.as_nanos(), m.log_time as i64);
                 odometry += 1;
             }

@@ -415,5 +415,20 @@ fn regress_replay_without_a_position_runs_in_a_lab_frame() {
             assert_eq!(stats.channel_message_counts[id], 101);
         }
     }
+    // The map and 3D-view topics at 100 Hz by default (every 4th sample of
+    // 400 Hz: 201), the others at every sample; `--display-rate 0`: all.
+    for (extra, display) in [(&[][..], 201), (&["--display-rate", "0"][..], 801)] {
+        let full = dir.join("full.mcap");
+        let o = abins(&[&["replay", "--quiet", s(&log), "-o", s(&full)][..], extra].concat());
+        assert!(o.status.success(), "{}", stderr(&o));
+        let bytes = std::fs::read(&full).unwrap();
+        let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+        let counts = summary.stats.unwrap().channel_message_counts;
+        for (id, channel) in &summary.channels {
+            let t = channel.topic.as_str();
+            let want = if t == "/tf" || t.ends_with("/odometry") || t.ends_with("/navsat") { display } else { 801 };
+            assert_eq!(counts[id], want, "{} with {extra:?}", channel.topic);
+        }
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }

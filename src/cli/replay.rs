@@ -79,6 +79,11 @@ pub struct Args {
     /// report's timeseries.csv (the statistics use every sample).
     #[arg(long, value_name = "HZ")]
     pub output_rate: Option<f64>,
+    /// At most this many samples per second on /tf and the odometry topics
+    /// (they repeat the full-rate attitude, position, velocity and rate
+    /// topics for a 3D view); 0: every sample written.
+    #[arg(long, value_name = "HZ", default_value_t = abins_pipeline::DEFAULT_DISPLAY_RATE_HZ)]
+    pub display_rate: f64,
 }
 
 /// Where the chips' clock phases come from.
@@ -125,6 +130,7 @@ impl Args {
             output: abins_pipeline::OutputOptions {
                 frame_convention: self.frame_convention.convention(),
                 output_rate_hz: self.output_rate,
+                display_rate_hz: (self.display_rate != 0.0).then_some(self.display_rate),
             },
         }
     }

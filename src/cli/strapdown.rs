@@ -27,6 +27,10 @@ pub struct Args {
     /// Frames of the MCAP output's odometry and /tf.
     #[arg(long, value_enum, default_value_t = FrameArg::Enu)]
     frame_convention: FrameArg,
+    /// MCAP output: at most this many samples per second on /tf and the
+    /// odometry (the other topics have every sample); 0: every sample.
+    #[arg(long, value_name = "HZ", default_value_t = abins_pipeline::DEFAULT_DISPLAY_RATE_HZ)]
+    display_rate: f64,
     #[command(flatten)]
     init: InitArgs,
     #[command(flatten)]
@@ -103,6 +107,7 @@ pub fn run(a: Args, quiet: bool) -> anyhow::Result<()> {
         output: abins_pipeline::OutputOptions {
             frame_convention: a.frame_convention.convention(),
             output_rate_hz: None,
+            display_rate_hz: (a.display_rate != 0.0).then_some(a.display_rate),
         },
     };
     let rows = strapdown_log(&run, |_| {})?;

@@ -107,7 +107,7 @@ pub fn write_log(path: &Path, msgs: &[Msg]) {
     for m in msgs {
         // Header stamps exact to the nanosecond (the reader groups by them).
         let stamp = abins_replay::ros2::Time::from_nanos(m.t_ns).unwrap_or_default();
-        let at = |frame: &str| Header { stamp, frame_id: frame.to_owned() };
+        let at = |frame: &str| Header { stamp, frame_id: frame.to_owned().into() };
         let log_ns = m.t_ns.max(0) as u64;
         if m.array {
             let msg = AccelerometerArray { header: at("array"), specific_force: m.readings.clone(), saturated: vec![] };

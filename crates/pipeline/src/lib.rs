@@ -85,7 +85,9 @@ pub use chains::{
 pub use config::{CalibrationConfig, ClockTracking, DEFAULT_MAX_GAP_S, DEFAULT_READING_SIGMA_MPS2, ReplayConfig};
 pub use error::PipelineError;
 pub use log::{Log, LogReader};
-pub use outputs::{FrameConvention, McapSink, NavMcapWriter, OutputOptions, Outputs, ReplayFiles, replay_log};
+pub use outputs::{
+    DEFAULT_DISPLAY_RATE_HZ, FrameConvention, McapSink, NavMcapWriter, OutputOptions, Outputs, ReplayFiles, replay_log,
+};
 pub use replay::{Replay, ReplaySetup, Sink, Solved, Summary};
 pub use report::ReportWriter;
 pub use simulate::{SimulationSpec, simulate_to};

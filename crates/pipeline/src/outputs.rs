@@ -14,6 +14,7 @@ use abins_replay::ros2::{
 use abins_replay::{ChannelId, GeometryFile, McapOut, Staged};
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -40,11 +41,18 @@ impl FrameConvention {
         }
     }
 
-    /// The body frame of `chain` (`accel`, `gyro`, `truth`).
-    pub fn body_frame(self, chain: &str) -> String {
-        match self {
-            FrameConvention::Enu => format!("abins_{chain}/base_link"),
-            FrameConvention::Ned => format!("abins_{chain}/base_link_frd"),
+    /// The body frame of `chain` (`accel`, `gyro`, `truth`, or another
+    /// name).
+    pub fn body_frame(self, chain: &str) -> Cow<'static, str> {
+        match (self, chain) {
+            (FrameConvention::Enu, "accel") => "abins_accel/base_link".into(),
+            (FrameConvention::Enu, "gyro") => "abins_gyro/base_link".into(),
+            (FrameConvention::Enu, "truth") => "abins_truth/base_link".into(),
+            (FrameConvention::Ned, "accel") => "abins_accel/base_link_frd".into(),
+            (FrameConvention::Ned, "gyro") => "abins_gyro/base_link_frd".into(),
+            (FrameConvention::Ned, "truth") => "abins_truth/base_link_frd".into(),
+            (FrameConvention::Enu, _) => format!("abins_{chain}/base_link").into(),
+            (FrameConvention::Ned, _) => format!("abins_{chain}/base_link_frd").into(),
         }
     }
 
@@ -92,7 +100,7 @@ impl FrameConvention {
 }
 
 /// How outputs are written (not what is estimated).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct OutputOptions {
     /// Frames of the odometry and `/tf` topics.
@@ -101,17 +109,39 @@ pub struct OutputOptions {
     /// and the report's time series (every sample still counts in the
     /// statistics). `None`: every sample.
     pub output_rate_hz: Option<f64>,
+    /// At most this many samples per second of log time on the topics
+    /// for a map or 3D view: `/tf`, the odometry and the NavSatFix
+    /// position (at every sample they were 80 % of the bytes). `None`:
+    /// every sample written at all.
+    pub display_rate_hz: Option<f64>,
+}
+
+/// The default [`OutputOptions::display_rate_hz`]: above a screen's frame
+/// rate, and what ROS odometry publishers typically offer.
+pub const DEFAULT_DISPLAY_RATE_HZ: f64 = 100.0;
+
+impl Default for OutputOptions {
+    fn default() -> Self {
+        OutputOptions {
+            frame_convention: FrameConvention::default(),
+            output_rate_hz: None,
+            display_rate_hz: Some(DEFAULT_DISPLAY_RATE_HZ),
+        }
+    }
 }
 
 impl OutputOptions {
     /// `Err` naming a bad setting.
     pub fn validate(&self) -> Result<(), PipelineError> {
-        match self.output_rate_hz {
-            Some(r) if !(r > 0.0 && r.is_finite()) => {
-                Err(PipelineError::Config(format!("--output-rate must be a positive rate in Hz, got {r}")))
+        for (flag, rate) in [("--output-rate", self.output_rate_hz), ("--display-rate", self.display_rate_hz)] {
+            match rate {
+                Some(r) if !(r > 0.0 && r.is_finite()) => {
+                    return Err(PipelineError::Config(format!("{flag} must be a positive rate in Hz, got {r}")));
+                }
+                _ => {}
             }
-            _ => Ok(()),
         }
+        Ok(())
     }
 }
 
@@ -163,7 +193,7 @@ fn covariance6(linear: Option<&Matrix3<f64>>, angular: Option<&Matrix3<f64>>) ->
 /// One chain's topics.
 struct ChainTopics {
     /// The chain's body frame in `/tf` and its odometry.
-    body_frame: String,
+    body_frame: Cow<'static, str>,
     attitude: ChannelId<QuaternionStamped>,
     fix: ChannelId<NavSatFix>,
     velocity: ChannelId<TwistStamped>,
@@ -204,8 +234,10 @@ pub struct McapSink {
     /// The level frame's origin: the first sample's state.
     origin: Option<NavState>,
     thinning: Thinning,
+    /// Which of the written samples also go to `/tf` and the odometry.
+    display: Thinning,
     /// The truth's body frame in `/tf`.
-    truth_frame: String,
+    truth_frame: Cow<'static, str>,
 }
 
 impl McapSink {
@@ -238,6 +270,7 @@ impl McapSink {
             options,
             origin: None,
             thinning: Thinning::new(options.output_rate_hz),
+            display: Thinning::new(options.display_rate_hz),
             truth_frame: options.frame_convention.body_frame("truth"),
         })
     }
@@ -248,8 +281,10 @@ impl McapSink {
     }
 }
 
-/// Write one chain's state at `ns` to its topics; returns its transform
-/// for `/tf`. `origin` is the level frame's origin (set by the first call).
+/// Write one chain's state at `ns` to its topics, and with `display` its
+/// position (NavSatFix) and odometry, returning its transform for `/tf`. `origin` is the level
+/// frame's origin (set by the first call).
+#[allow(clippy::too_many_arguments)]
 fn write_chain(
     mcap: &mut McapOut,
     topics: &ChainTopics,
@@ -258,8 +293,18 @@ fn write_chain(
     s: &NavState,
     omega_b: Vector3<f64>,
     omega_cov: Option<&Matrix3<f64>>,
-) -> Result<TransformStamped, PipelineError> {
+    display: bool,
+) -> Result<Option<TransformStamped>, PipelineError> {
     let fc = options.frame_convention;
+    let q = QuaternionStamped { header: header_ns(ns, "ned")?, quaternion: *s.q_nb.quaternion() };
+    let twist = TwistStamped { header: header_ns(ns, "ned")?, linear: s.v_n, angular: Vector3::zeros() };
+    let origin = *origin.get_or_insert(*s);
+    put(mcap, &topics.attitude, ns, &q)?;
+    put(mcap, &topics.velocity, ns, &twist)?;
+    put(mcap, &topics.rate, ns, &vec3(ns, "array", omega_b)?)?;
+    if !display {
+        return Ok(None);
+    }
     // NavSatFix has no status for dead reckoning: NO_FIX says that no
     // satellite fix stands behind the position.
     let fix = NavSatFix {
@@ -270,9 +315,8 @@ fn write_chain(
         altitude: s.alt_m,
         ..Default::default()
     };
-    let q = QuaternionStamped { header: header_ns(ns, "ned")?, quaternion: *s.q_nb.quaternion() };
-    let twist = TwistStamped { header: header_ns(ns, "ned")?, linear: s.v_n, angular: Vector3::zeros() };
-    let d = s.difference(origin.get_or_insert(*s));
+    put(mcap, &topics.fix, ns, &fix)?;
+    let d = s.difference(&origin);
     let position = fc.level(Vector3::new(d.north_m, d.east_m, d.down_m));
     let attitude = fc.attitude(&s.q_nb);
     let body = &topics.body_frame;
@@ -286,17 +330,13 @@ fn write_chain(
         angular: fc.body(omega_b),
         twist_covariance: covariance6(None, omega_cov.map(|c| fc.body_covariance(c)).as_ref()),
     };
-    put(mcap, &topics.attitude, ns, &q)?;
-    put(mcap, &topics.fix, ns, &fix)?;
-    put(mcap, &topics.velocity, ns, &twist)?;
-    put(mcap, &topics.rate, ns, &vec3(ns, "array", omega_b)?)?;
     put(mcap, &topics.odometry, ns, &odometry)?;
-    Ok(TransformStamped {
+    Ok(Some(TransformStamped {
         header: odometry.header,
         child_frame_id: body.clone(),
         translation: position,
         rotation: *attitude.quaternion(),
-    })
+    }))
 }
 
 /// Write `msg` with log time `stamp_ns` (refused before 1970).
@@ -316,6 +356,8 @@ pub struct NavMcapWriter {
     chain: ChainTopics,
     tf: ChannelId<TfMessage>,
     origin: Option<NavState>,
+    thinning: Thinning,
+    display: Thinning,
 }
 
 impl NavMcapWriter {
@@ -329,15 +371,23 @@ impl NavMcapWriter {
             mcap,
             options,
             origin: None,
+            thinning: Thinning::new(options.output_rate_hz),
+            display: Thinning::new(options.display_rate_hz),
         })
     }
 
     /// One state, stamped `stamp_ns`, with the body rate it was integrated
     /// from (rad/s, body axes).
     pub fn write(&mut self, stamp_ns: i64, s: &NavState, omega_b: Vector3<f64>) -> Result<(), PipelineError> {
-        let t =
-            write_chain(&mut self.mcap, &self.chain, (&self.options, &mut self.origin), stamp_ns, s, omega_b, None)?;
-        put(&mut self.mcap, &self.tf, stamp_ns, &TfMessage { transforms: vec![t] })
+        if !self.thinning.due(stamp_ns) {
+            return Ok(());
+        }
+        let display = self.display.due(stamp_ns);
+        let chain = (&self.options, &mut self.origin);
+        if let Some(t) = write_chain(&mut self.mcap, &self.chain, chain, stamp_ns, s, omega_b, None, display)? {
+            put(&mut self.mcap, &self.tf, stamp_ns, &TfMessage { transforms: vec![t] })?;
+        }
+        Ok(())
     }
 
     /// Finish and commit the file.
@@ -352,35 +402,25 @@ impl Sink for McapSink {
         if !self.thinning.due(ns) {
             return Ok(());
         }
+        let display = self.display.due(ns);
         let step = s.step;
         let w = step.solution.omega_ib_b;
         let mut tf = TfMessage::default();
         let cov = Some(&step.solution.quality.omega_cov);
-        tf.transforms.push(write_chain(
-            &mut self.mcap,
-            &self.accel,
-            (&self.options, &mut self.origin),
-            ns,
-            &step.accel,
-            w,
-            cov,
-        )?);
+        let chain = (&self.options, &mut self.origin);
+        tf.transforms.extend(write_chain(&mut self.mcap, &self.accel, chain, ns, &step.accel, w, cov, display)?);
         put(&mut self.mcap, &self.force, ns, &vec3(ns, "array", step.solution.f_o_b)?)?;
         if let (Some(g), Some(wg)) = (&step.gyro, s.sample.gyro_b_rad_s) {
-            tf.transforms.push(write_chain(
-                &mut self.mcap,
-                &self.gyro,
-                (&self.options, &mut self.origin),
-                ns,
-                g,
-                wg,
-                None,
-            )?);
+            let chain = (&self.options, &mut self.origin);
+            tf.transforms.extend(write_chain(&mut self.mcap, &self.gyro, chain, ns, g, wg, None, display)?);
             let d = step.accel.difference(g);
             put(&mut self.mcap, &self.err_rate, ns, &vec3(ns, "array", w - wg)?)?;
             put(&mut self.mcap, &self.err_attitude, ns, &vec3(ns, "ned", d.attitude_n_rad)?)?;
             let dp = Vector3::new(d.north_m, d.east_m, d.down_m);
             put(&mut self.mcap, &self.err_position, ns, &vec3(ns, "ned", dp)?)?;
+        }
+        if !display {
+            return Ok(());
         }
         if let (Some(t), Some(origin)) = (s.truth, self.origin) {
             let fc = self.options.frame_convention;
@@ -398,14 +438,14 @@ impl Sink for McapSink {
 }
 
 /// A header stamped `ns` exactly.
-fn header_ns(ns: i64, frame: &str) -> Result<Header, PipelineError> {
+fn header_ns(ns: i64, frame: &'static str) -> Result<Header, PipelineError> {
     let stamp = abins_replay::ros2::Time::from_nanos(ns).ok_or_else(|| {
         PipelineError::Data(format!("stamp {ns} ns does not fit builtin_interfaces/Time (int32 seconds)"))
     })?;
-    Ok(Header { stamp, frame_id: frame.to_owned() })
+    Ok(Header { stamp, frame_id: frame.into() })
 }
 
-fn vec3(ns: i64, frame: &str, v: Vector3<f64>) -> Result<Vector3Stamped, PipelineError> {
+fn vec3(ns: i64, frame: &'static str, v: Vector3<f64>) -> Result<Vector3Stamped, PipelineError> {
     Ok(Vector3Stamped { header: header_ns(ns, frame)?, vector: v })
 }
 
@@ -572,7 +612,8 @@ mod tests {
         assert_eq!(fc.level(Vector3::new(1.0, 2.0, 3.0)), Vector3::new(2.0, 1.0, -3.0));
         let ned = FrameConvention::Ned;
         assert_eq!(ned.attitude(&q_nb), q_nb);
-        assert_eq!((ned.level_frame(), ned.body_frame("gyro")), ("odom_ned", "abins_gyro/base_link_frd".to_owned()));
+        assert_eq!((ned.level_frame(), &*ned.body_frame("gyro")), ("odom_ned", "abins_gyro/base_link_frd"));
+        assert_eq!(fc.body_frame("other"), fc.body_frame("other").into_owned());
         // Covariance: the y and z signs flip, the variances stay.
         let c = Matrix3::new(1.0, 0.1, 0.2, 0.1, 2.0, 0.3, 0.2, 0.3, 3.0);
         let f = fc.body_covariance(&c);

@@ -295,6 +295,8 @@ impl F64Run<'_> {
 #[derive(Debug, Clone)]
 pub struct CdrWriter {
     buf: Vec<u8>,
+    /// Where the message starts in `buf`.
+    origin: usize,
 }
 
 impl Default for CdrWriter {
@@ -312,12 +314,19 @@ impl CdrWriter {
     /// Start a message in a reused buffer (cleared first).
     pub fn with_buffer(mut buf: Vec<u8>) -> Self {
         buf.clear();
+        Self::appending(buf)
+    }
+
+    /// Start a message at the end of `buf`, after what it holds (the
+    /// alignment counts from the message's start).
+    pub fn appending(mut buf: Vec<u8>) -> Self {
+        let origin = buf.len();
         buf.extend_from_slice(&CDR_LE_HEADER);
-        CdrWriter { buf }
+        CdrWriter { buf, origin }
     }
 
     fn align(&mut self, size: usize) {
-        let pos = self.buf.len() - 4;
+        let pos = self.buf.len() - self.origin - 4;
         let pad = (size - pos % size) % size;
         self.buf.resize(self.buf.len() + pad, 0);
     }
@@ -396,14 +405,15 @@ impl CdrWriter {
         }
     }
 
-    /// The serialized message, header included.
+    /// The buffer: what it held before the message, then the message,
+    /// header included.
     pub fn into_bytes(self) -> Vec<u8> {
         self.buf
     }
 
-    /// The bytes written so far, header included.
+    /// The message's bytes written so far, header included.
     pub fn as_bytes(&self) -> &[u8] {
-        &self.buf
+        &self.buf[self.origin..]
     }
 }
 

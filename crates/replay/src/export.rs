@@ -106,7 +106,7 @@ trait Flatten: RosMessage {
 }
 
 const fn no_header() -> crate::ros2::Header {
-    crate::ros2::Header { stamp: Time { sec: 0, nanosec: 0 }, frame_id: String::new() }
+    crate::ros2::Header { stamp: Time { sec: 0, nanosec: 0 }, frame_id: std::borrow::Cow::Borrowed("") }
 }
 
 impl Flatten for Imu {
@@ -222,7 +222,7 @@ impl Flatten for Odometry {
     fn empty() -> Self {
         Odometry {
             header: no_header(),
-            child_frame_id: String::new(),
+            child_frame_id: "".into(),
             position: Vector3::zeros(),
             orientation: Quaternion::identity(),
             pose_covariance: [0.0; 36],

@@ -9,6 +9,7 @@ mod csv_nav;
 mod error;
 mod export;
 mod geometry_file;
+mod mcap_chunks;
 mod mcap_guard;
 mod mcap_in;
 mod mcap_info;

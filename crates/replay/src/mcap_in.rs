@@ -754,7 +754,7 @@ mod tests {
     fn imu_msg(g: &GeometryFile, k: u64, imu: usize, stamp_ns: i64) -> Imu {
         let r = g.imus()[imu].imu.array_from_sensor;
         Imu {
-            header: Header { stamp: Time::from_nanos(stamp_ns).unwrap(), frame_id: format!("imu{}", imu + 1) },
+            header: Header { stamp: Time::from_nanos(stamp_ns).unwrap(), frame_id: format!("imu{}", imu + 1).into() },
             linear_acceleration: Vector3::new(k as f64, imu as f64, 0.5),
             angular_velocity: r.transpose() * Vector3::from(OMEGA),
             ..Imu::default()

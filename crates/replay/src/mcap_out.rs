@@ -3,6 +3,7 @@
 
 use crate::error::ReplayError;
 use crate::geometry_file::GeometryFile;
+use crate::mcap_chunks::{self, ChunkedFile};
 use crate::output::{AtomicFile, Staged};
 use crate::ros2::RosMessage;
 use std::collections::{BTreeMap, HashMap};
@@ -47,13 +48,19 @@ pub(crate) fn error_chain(e: &dyn std::error::Error) -> String {
 /// name ([`crate::output`]), renamed by [`McapOut::finish`] (or staged for
 /// a run's joint commit by [`McapOut::stage`]). Dropped unfinished, the
 /// temporary file is removed.
+///
+/// Messages are serialized on the caller's thread into an uncompressed
+/// chunk; full chunks go to a writer thread that compresses them (zstd
+/// level [`ZSTD_LEVEL`]) and writes them with their message indexes, so
+/// a replay keeps one core for its chain and one for its output
+/// (`src/mcap_chunks.rs` has the record layout).
 pub struct McapOut {
     final_path: PathBuf,
-    writer: Option<mcap::Writer<AtomicFile>>,
+    file: Option<ChunkedFile>,
     schemas: HashMap<&'static str, u16>,
     topics: HashMap<String, u16>,
-    sequences: HashMap<u16, u32>,
-    buffer: Vec<u8>,
+    /// Per channel id: its next sequence number.
+    sequences: Vec<u32>,
     messages: u64,
 }
 
@@ -63,8 +70,11 @@ impl std::fmt::Debug for McapOut {
     }
 }
 
-/// zstd level of every chunk (see [`McapOut::create`]).
-pub const ZSTD_LEVEL: u32 = 1;
+/// zstd level of every chunk (see [`McapOut::create`]). On a replay output
+/// (200 000 samples, 165 MiB of records) levels −10, −4 and −1 took as long
+/// end to end (the chain's thread is the slower one) and made the file 11,
+/// 10 and 1.5 % larger; level 3 was 25 % slower for 1 % less.
+pub const ZSTD_LEVEL: i32 = 1;
 
 /// What a ROS 2 publisher of this log would have offered (rosbag2's
 /// `offered_qos_profiles` YAML: keep last 10, reliable, volatile,
@@ -83,34 +93,26 @@ impl McapOut {
     /// Start writing `path` (profile `ros2`, zstd level [`ZSTD_LEVEL`] chunks of about 1 MiB).
     pub fn create(path: &Path) -> Result<Self, ReplayError> {
         let file = AtomicFile::create(path)?;
-        let writer = mcap::WriteOptions::new()
-            .profile("ros2")
-            .library(concat!("abins-replay/", env!("CARGO_PKG_VERSION")))
-            .compression(Some(mcap::Compression::Zstd))
-            // Level 1: on replay outputs (floats) 1.6 % larger than the
-            // default level 3 and 1.7 times faster (200 000 samples, 635 MB
-            // raw: 7.6 s against 13.1 s; a compression thread gained nothing).
-            .compression_level(ZSTD_LEVEL)
-            .create(file)
-            .map_err(|e| ReplayError::Mcap { path: path.to_owned(), message: error_chain(&e) })?;
+        let library = concat!("abins-replay/", env!("CARGO_PKG_VERSION"));
+        let file = ChunkedFile::start(file, "ros2", library, ZSTD_LEVEL)
+            .map_err(|e| ReplayError::Io { path: path.to_owned(), error: e })?;
         Ok(McapOut {
             final_path: path.to_owned(),
-            writer: Some(writer),
+            file: Some(file),
             schemas: HashMap::new(),
             topics: HashMap::new(),
-            sequences: HashMap::new(),
-            buffer: Vec::new(),
+            sequences: vec![0],
             messages: 0,
         })
     }
 
-    fn mcap_err(&self, e: mcap::McapError) -> ReplayError {
-        ReplayError::Mcap { path: self.final_path.clone(), message: error_chain(&e) }
+    fn io_err(&self) -> impl Fn(std::io::Error) -> ReplayError + '_ {
+        |e| ReplayError::Io { path: self.final_path.clone(), error: e }
     }
 
-    fn writer(&mut self) -> &mut mcap::Writer<AtomicFile> {
-        // Only `finish` takes the writer, and it consumes `self`.
-        self.writer.as_mut().expect("writer present until finish")
+    fn file(&mut self) -> &mut ChunkedFile {
+        // Only `stage` takes the file, and it consumes `self`.
+        self.file.as_mut().expect("file open until staged")
     }
 
     /// Register `topic` carrying messages of type `M` (schema `ros2msg`,
@@ -122,17 +124,22 @@ impl McapOut {
                 message: format!("topic {topic} registered twice"),
             });
         }
+        let id = u16::try_from(self.sequences.len()).map_err(|_| ReplayError::Mcap {
+            path: self.final_path.clone(),
+            message: format!("more than {} channels", u16::MAX),
+        })?;
         let schema_id = match self.schemas.get(M::TYPE_NAME) {
             Some(id) => *id,
             None => {
-                let r = self.writer().add_schema(M::TYPE_NAME, "ros2msg", M::SCHEMA.as_bytes());
-                let id = r.map_err(|e| self.mcap_err(e))?;
-                self.schemas.insert(M::TYPE_NAME, id);
-                id
+                let schema_id = self.schemas.len() as u16 + 1;
+                let record = mcap_chunks::schema_record(schema_id, M::TYPE_NAME, "ros2msg", M::SCHEMA.as_bytes());
+                self.file().schema(record);
+                self.schemas.insert(M::TYPE_NAME, schema_id);
+                schema_id
             }
         };
-        let r = self.writer().add_channel(schema_id, topic, "cdr", &channel_metadata());
-        let id = r.map_err(|e| self.mcap_err(e))?;
+        self.file().channel(mcap_chunks::channel_record(id, schema_id, topic, "cdr", &channel_metadata()));
+        self.sequences.push(0);
         self.topics.insert(topic.to_owned(), id);
         Ok(ChannelId { id, topic: topic.to_owned(), _type: PhantomData })
     }
@@ -144,7 +151,7 @@ impl McapOut {
             return Err(ReplayError::Message {
                 path: self.final_path.clone(),
                 topic: channel.topic.clone(),
-                index: u64::from(self.sequences.get(&channel.id).copied().unwrap_or(0)),
+                index: u64::from(self.sequences[usize::from(channel.id)]),
                 message: format!("log time {time_s} s is not in [0, 1.8e10) s"),
             });
         }
@@ -158,29 +165,21 @@ impl McapOut {
         log_time_ns: u64,
         msg: &M,
     ) -> Result<(), ReplayError> {
-        let mut w = crate::cdr::CdrWriter::with_buffer(std::mem::take(&mut self.buffer));
-        msg.write_fields(&mut w);
-        let data = w.into_bytes();
-        let sequence = self.sequences.entry(channel.id).or_insert(0);
-        let header = mcap::records::MessageHeader {
-            channel_id: channel.id,
-            sequence: *sequence,
-            log_time: log_time_ns,
-            publish_time: log_time_ns,
-        };
+        let sequence = &mut self.sequences[usize::from(channel.id)];
+        let this = *sequence;
         *sequence = sequence.wrapping_add(1);
-        let r = self.writer().write_to_known_channel(&header, &data);
-        self.buffer = data;
-        r.map_err(|e| self.mcap_err(e))?;
+        let file = self.file.as_mut().expect("file open until staged");
+        let r = file.message(channel.id, this, log_time_ns, |w| msg.write_fields(w));
+        r.map_err(self.io_err())?;
         self.messages += 1;
         Ok(())
     }
 
     /// Attach a metadata record (string map).
     pub fn metadata(&mut self, name: &str, map: BTreeMap<String, String>) -> Result<(), ReplayError> {
-        let m = mcap::records::Metadata { name: name.to_owned(), metadata: map };
-        let r = self.writer().write_metadata(&m);
-        r.map_err(|e| self.mcap_err(e))
+        let record = mcap_chunks::metadata_record(name, &map);
+        let r = self.file().metadata(name, record);
+        r.map_err(self.io_err())
     }
 
     /// Embed a geometry (metadata `abins_geometry`, key `toml`).
@@ -203,16 +202,8 @@ impl McapOut {
     /// temporary name until the returned [`Staged`] is committed (with the
     /// run's other outputs, [`crate::output::commit_all`]).
     pub fn stage(mut self) -> Result<Staged, ReplayError> {
-        let mut writer = self.writer.take().expect("stage once");
-        writer.finish().map_err(|e| self.mcap_err(e))?;
-        writer.into_inner().stage()
-    }
-}
-
-impl Drop for McapOut {
-    fn drop(&mut self) {
-        // Unfinished: mcap's writer finishes itself on drop, into the
-        // temporary file, which the AtomicFile inside then removes.
-        drop(self.writer.take());
+        let file = self.file.take().expect("stage once");
+        let atomic = file.finish().map_err(self.io_err())?;
+        atomic.stage()
     }
 }

@@ -9,6 +9,7 @@
 use crate::cdr::{CdrReader, CdrWriter};
 use crate::error::ReplayError;
 use nalgebra::{Quaternion, Vector3};
+use std::borrow::Cow;
 
 /// The separator line between message definitions in a `ros2msg` schema.
 pub const SCHEMA_SEPARATOR: &str = "================================================================================";
@@ -148,14 +149,14 @@ pub struct Header {
     /// Acquisition time of the data.
     pub stamp: Time,
     /// Frame of the data.
-    pub frame_id: String,
+    pub frame_id: Cow<'static, str>,
 }
 
 impl Header {
     /// Header at `time_s` (clamped to the representable range; non-finite
     /// becomes 0: writers check times before they get here).
     pub fn at(time_s: f64, frame_id: &str) -> Header {
-        Header { stamp: Time::from_secs_f64(time_s).unwrap_or_default(), frame_id: frame_id.to_owned() }
+        Header { stamp: Time::from_secs_f64(time_s).unwrap_or_default(), frame_id: Cow::Owned(frame_id.to_owned()) }
     }
 
     fn write(&self, w: &mut CdrWriter) {
@@ -164,7 +165,7 @@ impl Header {
     }
 
     fn read(r: &mut CdrReader<'_>) -> Result<Self, ReplayError> {
-        Ok(Header { stamp: Time::read(r)?, frame_id: r.read_string()? })
+        Ok(Header { stamp: Time::read(r)?, frame_id: r.read_string()?.into() })
     }
 }
 
@@ -553,7 +554,7 @@ pub struct Odometry {
     /// Stamp and the pose's frame.
     pub header: Header,
     /// The frame of the twist (the body).
-    pub child_frame_id: String,
+    pub child_frame_id: Cow<'static, str>,
     /// Position, m.
     pub position: Vector3<f64>,
     /// Orientation (x, y, z, w).
@@ -603,7 +604,7 @@ impl RosMessage for Odometry {
     fn read_fields(r: &mut CdrReader<'_>) -> Result<Self, ReplayError> {
         Ok(Odometry {
             header: Header::read(r)?,
-            child_frame_id: r.read_string()?,
+            child_frame_id: r.read_string()?.into(),
             position: read_vec3(r)?,
             orientation: read_quat(r)?,
             pose_covariance: r.read_f64_array()?,
@@ -621,7 +622,7 @@ pub struct TransformStamped {
     /// Stamp and the parent frame.
     pub header: Header,
     /// The child frame.
-    pub child_frame_id: String,
+    pub child_frame_id: Cow<'static, str>,
     /// Translation of the child's origin in the parent frame, m.
     pub translation: Vector3<f64>,
     /// Rotation from the child frame to the parent frame (x, y, z, w).
@@ -670,7 +671,7 @@ impl RosMessage for TfMessage {
         for _ in 0..n {
             transforms.push(TransformStamped {
                 header: Header::read(r)?,
-                child_frame_id: r.read_string()?,
+                child_frame_id: r.read_string()?.into(),
                 translation: read_vec3(r)?,
                 rotation: read_quat(r)?,
             });
@@ -894,7 +895,7 @@ mod tests {
             sec in proptest::prelude::any::<i32>(), nanosec in 0u32..1_000_000_000, frame in "[a-z0-9_]{0,12}",
             f in proptest::collection::vec(-1e3f64..1e3, 0..40), w in proptest::array::uniform3(-50f64..50.0),
         ) {
-            let header = Header { stamp: Time { sec, nanosec }, frame_id: frame };
+            let header = Header { stamp: Time { sec, nanosec }, frame_id: frame.into() };
             let sat = f.iter().map(|x| *x > 0.0).collect();
             let a = AccelerometerArray { header: header.clone(), specific_force: f, saturated: sat };
             proptest::prop_assert_eq!(AccelerometerArray::decode(&a.encode()).unwrap(), a);
