@@ -3,7 +3,7 @@
 //! streamed and the plots keep a decimated copy of each series.
 
 use crate::replay::{Sink, Solved};
-use crate::{PipelineError, Summary};
+use crate::{BandSummary, PipelineError, Summary};
 use abins_navigation::NavState;
 use abins_replay::{ReplayError, Staged, StagedDir};
 use abins_report::{Chart, Mark, Series};
@@ -35,6 +35,91 @@ impl Thinned {
             }
         }
         self.seen += 1;
+    }
+}
+
+/// Seconds of log shown at full resolution around the largest rate.
+const ZOOM_S: f64 = 5.0;
+
+/// One instant of the zoomed plot: time, accelerometric and gyro ω, deg/s.
+#[derive(Debug, Clone, Copy)]
+struct ZoomPoint {
+    t: f64,
+    accel_dps: [f64; 3],
+    gyro_dps: Option<[f64; 3]>,
+}
+
+/// The [`ZOOM_S`] seconds around the largest |ω| of the log (the gyro's
+/// where there is one), kept while streaming: a ring of the last `ZOOM_S`
+/// seconds (at most [`MAX_PLOT_POINTS`] points), copied out once a peak
+/// has `ZOOM_S / 2` seconds after it with nothing larger, so a dense
+/// dynamic phase in a long log can be seen cycle by cycle.
+#[derive(Debug, Default)]
+struct PeakWindow {
+    ring: std::collections::VecDeque<ZoomPoint>,
+    /// Keep every `stride`-th sample (set from the first interval).
+    stride: u64,
+    seen: u64,
+    first_t: Option<f64>,
+    /// The largest |ω| so far, deg/s, and when.
+    peak: Option<(f64, f64)>,
+    /// The window around a peak, once it is complete, and that peak's time.
+    settled: Option<(f64, Vec<ZoomPoint>)>,
+}
+
+impl PeakWindow {
+    fn push(&mut self, p: ZoomPoint) {
+        let mag = |w: [f64; 3]| (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+        let m = mag(p.gyro_dps.unwrap_or(p.accel_dps));
+        if m.is_finite() && self.peak.is_none_or(|(best, _)| m > best) {
+            self.peak = Some((m, p.t));
+        }
+        let kept = match (self.stride, self.first_t) {
+            (0, None) => {
+                self.first_t = Some(p.t);
+                true
+            }
+            (0, Some(t0)) if p.t > t0 => {
+                // The first interval sets the stride.
+                let per_window = ZOOM_S / (p.t - t0);
+                self.stride = (per_window / MAX_PLOT_POINTS as f64).ceil().max(1.0) as u64;
+                true
+            }
+            (0, Some(_)) => false,
+            (stride, _) => self.seen.is_multiple_of(stride),
+        };
+        self.seen += 1;
+        if kept {
+            self.keep(p);
+        }
+        if let Some((_, tp)) = self.peak {
+            let complete = p.t - tp >= ZOOM_S / 2.0;
+            if complete && self.settled.as_ref().is_none_or(|(t, _)| *t != tp) {
+                self.settled = Some((tp, self.window(tp)));
+            }
+        }
+    }
+
+    fn keep(&mut self, p: ZoomPoint) {
+        self.ring.push_back(p);
+        while self.ring.front().is_some_and(|q| p.t - q.t > ZOOM_S) {
+            self.ring.pop_front();
+        }
+    }
+
+    fn window(&self, tp: f64) -> Vec<ZoomPoint> {
+        self.ring.iter().filter(|q| (q.t - tp).abs() <= ZOOM_S / 2.0).copied().collect()
+    }
+
+    /// The window and its peak time; `None` before any sample.
+    fn finish(&self) -> Option<(f64, Vec<ZoomPoint>)> {
+        let (_, tp) = self.peak?;
+        // A peak in the last ZOOM_S / 2 s has a window cut at the log's end.
+        let w = match &self.settled {
+            Some((t, w)) if *t == tp => w.clone(),
+            _ => self.window(tp),
+        };
+        Some((tp, w))
     }
 }
 
@@ -72,11 +157,21 @@ pub struct ReportWriter {
     plots: [Thinned; PLOTS],
     /// Which samples get a time-series row (`--output-rate`).
     thinning: crate::outputs::Thinning,
+    /// The busiest seconds at full resolution.
+    zoom: PeakWindow,
 }
 
 /// Plotted series: 0..8 errors (see `add`), 8..11 tracks, 11 |ω_accel|,
 /// 12 |ω_gyro| over time, 13 relative rate error against |ω_gyro|.
 const PLOTS: usize = 14;
+
+/// Whether a log axis suits `series`: positive values spanning more than a
+/// decade.
+fn spans_decades(series: &[Series]) -> bool {
+    let positive = series.iter().flat_map(|s| s.points.iter().map(|p| p.1)).filter(|v| *v > 0.0 && v.is_finite());
+    let (lo, hi) = positive.fold((f64::INFINITY, 0.0f64), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    hi > 10.0 * lo
+}
 
 /// Below this gyro rate the relative error is not plotted (it diverges).
 const MIN_SCATTER_RATE_DPS: f64 = 30.0;
@@ -101,6 +196,7 @@ impl ReportWriter {
             t0_s: None,
             plots: Default::default(),
             thinning: crate::outputs::Thinning::new(output_rate_hz),
+            zoom: PeakWindow::default(),
         })
     }
 
@@ -178,6 +274,8 @@ impl ReportWriter {
             }
         }
         self.plots[11].push(t, r.omega_accel.norm().to_degrees());
+        let dps = |w: nalgebra::Vector3<f64>| [w.x.to_degrees(), w.y.to_degrees(), w.z.to_degrees()];
+        self.zoom.push(ZoomPoint { t, accel_dps: dps(r.omega_accel), gyro_dps: r.omega_gyro.map(dps) });
         if let Some(w) = r.omega_gyro {
             let dps = w.norm().to_degrees();
             self.plots[12].push(t, dps);
@@ -220,26 +318,26 @@ impl ReportWriter {
             (
                 "rate_error.png",
                 "Angular-rate error of the accelerometric solution",
-                "|w_accel - w_ref|, deg/s",
-                [(0, "vs gyro"), (1, "vs truth")],
+                "|ω_accel − ω_ref|, °/s",
+                [(0, "against the gyros"), (1, "against the truth")],
             ),
             (
                 "attitude_error.png",
                 "Attitude error of the accelerometric chain",
-                "attitude error, deg",
-                [(2, "vs gyro chain"), (3, "vs truth")],
+                "attitude error, °",
+                [(2, "against the gyro chain"), (3, "against the truth")],
             ),
             (
                 "position_error.png",
                 "Horizontal position error of the accelerometric chain",
                 "horizontal error, m",
-                [(4, "vs gyro chain"), (5, "vs truth")],
+                [(4, "against the gyro chain"), (5, "against the truth")],
             ),
             (
                 "vertical_error.png",
                 "Vertical position error of the accelerometric chain",
                 "vertical error, m",
-                [(6, "vs gyro chain"), (7, "vs truth")],
+                [(6, "against the gyro chain"), (7, "against the truth")],
             ),
         ];
         for (file, title, y_label, which) in charts {
@@ -248,34 +346,77 @@ impl ReportWriter {
             if s.is_empty() {
                 continue;
             }
+            // Errors grow over decades: a log axis, where there is something
+            // positive to put on it.
+            let log_y = spans_decades(&s);
             let chart = Chart {
                 title: title.into(),
                 x_label: "time since the first sample, s".into(),
                 y_label: y_label.into(),
+                log_y,
                 series: s,
                 ..Default::default()
             };
             chart.write_png(&self.dir.path_of(file), 1000, 560)?;
         }
-        // The accelerometric rate against the gyros: over time, and the
-        // relative error against the rate (the real-array evaluation).
+        // The accelerometric rate against the gyros: over time, zoomed on
+        // the busiest seconds, and the relative error against the rate
+        // with the Cramér–Rao bound (the real-array evaluation).
         if !p[12].points.is_empty() {
             let chart = Chart {
                 title: "Angular rate magnitude: accelerometers alone and gyros".into(),
                 x_label: "time since the first sample, s".into(),
-                y_label: "|w|, deg/s".into(),
+                y_label: "|ω|, °/s".into(),
                 series: vec![series("accelerometric", &p[11]), series("gyro", &p[12])],
                 ..Default::default()
             };
             chart.write_png(&self.dir.path_of("rate.png"), 1000, 560)?;
         }
+        if let Some((tp, window)) = self.zoom.finish().filter(|(_, w)| w.len() > 1) {
+            let mut zoom = Vec::new();
+            for (axis, name) in ["x", "y", "z"].iter().enumerate() {
+                let pick = |f: &dyn Fn(&ZoomPoint) -> Option<f64>| -> Vec<(f64, f64)> {
+                    window.iter().filter_map(|q| f(q).map(|v| (q.t, v))).collect()
+                };
+                zoom.push(Series {
+                    name: format!("ω{name} accelerometric"),
+                    points: pick(&|q| Some(q.accel_dps[axis])),
+                    mark: Mark::Line,
+                });
+                let gyro = pick(&|q| q.gyro_dps.map(|g| g[axis]));
+                if !gyro.is_empty() {
+                    zoom.push(Series { name: format!("ω{name} gyro"), points: gyro, mark: Mark::Line });
+                }
+            }
+            let chart = Chart {
+                title: format!("Angular rate around its largest magnitude ({ZOOM_S} s about t = {tp:.2} s)"),
+                x_label: "time since the first sample, s".into(),
+                y_label: "ω, °/s (array axes)".into(),
+                series: zoom,
+                ..Default::default()
+            };
+            chart.write_png(&self.dir.path_of("rate_zoom.png"), 1000, 560)?;
+        }
         if !p[13].points.is_empty() {
+            let mut s = vec![Series { name: "samples".into(), points: p[13].points.clone(), mark: Mark::Dots }];
+            let bands = summary.rate_bands.as_deref().unwrap_or_default();
+            let steps = |f: &dyn Fn(&BandSummary) -> Option<f64>| -> Vec<(f64, f64)> {
+                bands.iter().filter_map(|b| f(b).map(|v| [(b.band_dps.0, v), (b.band_dps.1, v)])).flatten().collect()
+            };
+            let median = steps(&|b| b.median_rel_error);
+            if !median.is_empty() {
+                s.push(Series { name: "median per band".into(), points: median, mark: Mark::Line });
+            }
+            let crb = steps(&|b| b.median_rel_sqrt_crb_clock.or(b.median_rel_sqrt_crb));
+            if !crb.is_empty() {
+                s.push(Series { name: "√CRB at the solver's σ (median per band)".into(), points: crb, mark: Mark::Line });
+            }
             let chart = Chart {
                 title: "Relative rate error against the gyro rate".into(),
-                x_label: "|w_gyro|, deg/s".into(),
-                y_label: "|w_accel - w_gyro| / |w_gyro|".into(),
+                x_label: "|ω_gyro|, °/s".into(),
+                y_label: "|ω_accel − ω_gyro| / |ω_gyro|".into(),
                 log_y: true,
-                series: vec![Series { name: "samples".into(), points: p[13].points.clone(), mark: Mark::Dots }],
+                series: s,
                 ..Default::default()
             };
             chart.write_png(&self.dir.path_of("rate_error_vs_rate.png"), 1000, 560)?;
@@ -311,5 +452,41 @@ impl Sink for ReportWriter {
             },
             s.sample.stamp_ns,
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn feed(w: &mut PeakWindow, rate_hz: f64, seconds: f64, magnitude: impl Fn(f64) -> f64) {
+        for k in 0..(rate_hz * seconds) as usize {
+            let t = k as f64 / rate_hz;
+            w.push(ZoomPoint { t, accel_dps: [0.0; 3], gyro_dps: Some([magnitude(t), 0.0, 0.0]) });
+        }
+    }
+
+    /// The window is the ZOOM_S seconds about the largest gyro rate, at most
+    /// MAX_PLOT_POINTS points, wherever the peak falls; a peak near the end
+    /// gets the part of the window the log has.
+    #[test]
+    fn regress_the_zoom_window_is_centred_on_the_largest_rate() {
+        for (peak_s, want_span) in [(3.0, (0.5, 5.5)), (40.0, (37.5, 42.5)), (59.0, (56.5, 59.999))] {
+            let mut w = PeakWindow::default();
+            // 10 kHz, 60 s: a bump at `peak_s` on a slowly rising rate.
+            feed(&mut w, 10_000.0, 60.0, |t| t + 500.0 * (-(t - peak_s).powi(2) * 4.0).exp());
+            let (tp, win) = w.finish().unwrap();
+            assert!((tp - peak_s).abs() < 0.01, "peak at {tp}, want {peak_s}");
+            let (first, last) = (win[0].t, win[win.len() - 1].t);
+            assert!((first - want_span.0).abs() < 0.01 && (last - want_span.1).abs() < 0.01, "{first}..{last}");
+            assert!(win.len() <= MAX_PLOT_POINTS + 1, "{} points", win.len());
+        }
+        // Without gyros, the accelerometric rate picks the window.
+        let mut w = PeakWindow::default();
+        for k in 0..1000 {
+            let t = k as f64 / 100.0;
+            w.push(ZoomPoint { t, accel_dps: [0.0, 0.0, -(t - 7.0).abs()], gyro_dps: None });
+        }
+        assert_eq!(w.finish().unwrap().0, 0.0);
     }
 }

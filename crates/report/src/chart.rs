@@ -73,14 +73,45 @@ pub struct Chart {
     pub series: Vec<Series>,
 }
 
-const PALETTE: [RGBColor; 6] = [
+/// Ten distinguishable colours (a chart with more series repeats them).
+const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
     RGBColor(255, 127, 14),
     RGBColor(148, 103, 189),
     RGBColor(23, 190, 207),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
 ];
+
+/// Legend rows above the plot: which series go on each row so that no row
+/// is wider than `width` pixels.
+fn legend_rows(names: &[&str], width: u32) -> Vec<Vec<usize>> {
+    let mut rows: Vec<Vec<usize>> = Vec::new();
+    let mut used = 0;
+    for (k, name) in names.iter().enumerate() {
+        let w = legend_item_width(name);
+        match rows.last_mut() {
+            Some(row) if used + w <= width => row.push(k),
+            _ => {
+                rows.push(vec![k]);
+                used = 0;
+            }
+        }
+        used += w;
+    }
+    rows
+}
+
+/// A legend item: swatch, gap, text, space before the next.
+fn legend_item_width(name: &str) -> u32 {
+    24 + 8 + font::text_width(name, SCALE) + 24
+}
+
+const LEGEND_ROW_PX: u32 = 20;
 const TEXT: RGBColor = RGBColor(20, 20, 20);
 const GRID: RGBColor = RGBColor(225, 225, 225);
 const SCALE: u32 = 2;
@@ -173,9 +204,25 @@ impl Chart {
         {
             let root = BitMapBackend::new(&temp, (width, height)).into_drawing_area();
             root.fill(&WHITE).map_err(|e| draw_err(&e))?;
-            let (left, bottom, top, right) = (110u32, 70u32, 50u32, 30u32);
+            let (left, bottom, right) = (110u32, 70u32, 30u32);
+            // The legend sits between the title and the plot, never on the data.
+            let names: Vec<&str> = self.series.iter().map(|s| s.name.as_str()).collect();
+            let rows = legend_rows(&names, width.saturating_sub(left + right));
+            let legend_top = 40;
+            let top = legend_top + rows.len() as u32 * LEGEND_ROW_PX + 14;
             let title_x = (width as i32 - font::text_width(&self.title, SCALE) as i32) / 2;
             text(&root, &self.title, title_x.max(4), 14, false);
+            for (r, row) in rows.iter().enumerate() {
+                let y = (legend_top + r as u32 * LEGEND_ROW_PX) as i32;
+                let mut x = left as i32;
+                for &k in row {
+                    let color = PALETTE[k % PALETTE.len()];
+                    root.draw(&Rectangle::new([(x, y + 4), (x + 24, y + 9)], color.filled()))
+                        .map_err(|e| draw_err(&e))?;
+                    text(&root, names[k], x + 32, y, false);
+                    x += legend_item_width(names[k]) as i32;
+                }
+            }
             let xl_x =
                 left as i32 + ((width - left - right) as i32 - font::text_width(&self.x_label, SCALE) as i32) / 2;
             text(&root, &self.x_label, xl_x, height as i32 - 26, false);
@@ -228,16 +275,6 @@ impl Chart {
                         let l = tick_label(y);
                         text(&root, &l, px - 8 - font::text_width(&l, SCALE) as i32, py - 7, false);
                     }
-                    // Legend, top-right inside the frame.
-                    let (lx, ly) = chart.backend_coord(&(x1, y1));
-                    for (k, s) in self.series.iter().enumerate() {
-                        let w = font::text_width(&s.name, SCALE) as i32;
-                        let y = ly + 8 + k as i32 * 20;
-                        let color = PALETTE[k % PALETTE.len()];
-                        root.draw(&Rectangle::new([(lx - w - 40, y + 4), (lx - w - 16, y + 9)], color.filled()))
-                            .map_err(|e| draw_err(&e))?;
-                        text(&root, &s.name, lx - w - 8, y, false);
-                    }
                 }};
             }
             match (self.log_x, self.log_y) {
@@ -276,6 +313,16 @@ mod tests {
         assert_eq!(ticks(1e-4, 1e-1, true), vec![1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2, 1e-1]);
         assert_eq!(tick_label(0.25), "0.25");
         assert_eq!(tick_label(2e-5), "2e-5");
+    }
+
+    #[test]
+    fn regress_legend_rows_wrap_and_keep_the_order() {
+        let names = ["alpha", "bravo", "gamma", "delta"];
+        let one = legend_item_width("alpha") + legend_item_width("bravo");
+        assert_eq!(legend_rows(&names, 10_000), vec![vec![0, 1, 2, 3]]);
+        assert_eq!(legend_rows(&names, one), vec![vec![0, 1], vec![2, 3]]);
+        // An item wider than the row still gets a row of its own.
+        assert_eq!(legend_rows(&names, 1), vec![vec![0], vec![1], vec![2], vec![3]]);
     }
 
     #[test]
