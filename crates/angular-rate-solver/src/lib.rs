@@ -12,6 +12,7 @@ pub mod closed_form;
 pub mod crb;
 pub mod delay;
 pub mod error_model;
+pub mod gyro;
 pub mod least_squares;
 pub mod maximum_likelihood;
 pub mod recursive;
@@ -24,6 +25,7 @@ mod spd;
 
 pub use clock_nuisance::{ClockNuisanceSpec, MAX_AGE_S};
 pub use closed_form::{ClosedFormSixRadial, ClosedFormSixRadialBuilder};
+pub use gyro::GyroInformation;
 pub use least_squares::{LeastSquares, LeastSquaresBuilder};
 pub use maximum_likelihood::{MaximumLikelihood, MaximumLikelihoodBuilder};
 pub use recursive::{Recursive, RecursiveBuilder};
@@ -61,6 +63,21 @@ pub trait RateSolver {
     fn step_aged(&mut self, readings: &[f64], ages_s: &[f64], dt_s: f64) -> Result<RateSolution, SolverError> {
         let _ = (readings, ages_s, dt_s);
         Err(SolverError::NoClockModel)
+    }
+
+    /// [`RateSolver::step`] (or [`RateSolver::step_aged`], with ages) with
+    /// the sample's gyro readings as a further measurement of ω
+    /// ([`gyro`]). Only the recursive estimator fuses gyros; the others
+    /// return [`SolverError::NoGyroFusion`].
+    fn step_fused(
+        &mut self,
+        readings: &[f64],
+        ages_s: Option<&[f64]>,
+        gyro: &GyroInformation,
+        dt_s: f64,
+    ) -> Result<RateSolution, SolverError> {
+        let _ = (readings, ages_s, gyro, dt_s);
+        Err(SolverError::NoGyroFusion)
     }
 
     /// Anchor the sign of ω (SPEC §8) with a prior rate, e.g. from
@@ -133,6 +150,9 @@ impl QualityFlags {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum SolverError {
+    /// Gyro readings were given to a solver that does not fuse them.
+    #[error("this solver does not fuse gyro readings (the recursive estimator does)")]
+    NoGyroFusion,
     /// `step` got a readings slice of the wrong length.
     #[error("expected {expected} readings, got {got}")]
     ReadingCount {

@@ -130,7 +130,7 @@ impl MaximumLikelihood {
         let mut x = x0;
         let mut chol = None;
         for it in 0..self.iterations {
-            let step = Recursive::gauss_newton(&k, &z, &x0, &lambda0, &x, it > 0)?;
+            let step = Recursive::gauss_newton(&k, &z, &x0, &lambda0, &x, it > 0, None)?;
             x = step.x;
             chol = Some(step.chol);
             if step.decrement < crate::recursive::CONVERGED_DECREMENT {

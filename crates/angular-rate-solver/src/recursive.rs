@@ -37,7 +37,7 @@ use crate::clock_nuisance::{ClockNuisance, ClockNuisanceSpec};
 use crate::common::{check_sample, finite_vec, non_negative, positive, sigmas};
 use crate::least_squares::{LeastSquares, design_matrix};
 use crate::spd;
-use crate::{Quality, QualityFlags, RateSolution, RateSolver, SolverError};
+use crate::{GyroInformation, Quality, QualityFlags, RateSolution, RateSolver, SolverError};
 use abins_sensor_model::ArrayGeometry;
 use nalgebra::{ArrayStorage, Matrix6x3, SMatrix, SVector, Vector3};
 
@@ -354,6 +354,7 @@ impl Recursive {
         lambda_pred: &Matrix9,
         xj: &Vector9,
         newton: bool,
+        gyro: Option<&GyroInformation>,
     ) -> Result<GaussNewtonStep, SolverError> {
         let (wx, wy, wz) = (xj[0], xj[1], xj[2]);
         // x_lin(θ) = (w_O, ε, W_xx, W_yy, W_zz, W_xy, W_xz, W_yz).
@@ -398,6 +399,12 @@ impl Recursive {
         rhs.fixed_rows_mut::<3>(3).copy_from(&r.fixed_rows::<3>(3));
         rhs.fixed_rows_mut::<3>(6).copy_from(&r.fixed_rows::<3>(0));
         rhs -= lambda_pred * (xj - x_pred);
+        if let Some(g) = gyro {
+            // The gyros' term of the cost, Σ (g − u·ω)²/σ², linear in ω.
+            let w = xj.fixed_rows::<3>(0);
+            let mut top = rhs.fixed_rows_mut::<3>(0);
+            top += g.weighted_rate - g.information * w;
+        }
         // K J by blocks (θ = (ω, ε, w_O)), then Jᵀ (K J).
         let mut kj = SMatrix::<f64, 12, 9>::zeros();
         kj.fixed_columns_mut::<3>(0).copy_from(&(k.fixed_columns::<6>(6) * d));
@@ -415,6 +422,10 @@ impl Recursive {
         {
             let mut b = lambda.fixed_rows_mut::<3>(6);
             b += kj.fixed_rows::<3>(0);
+        }
+        if let Some(g) = gyro {
+            let mut b = lambda.fixed_view_mut::<3, 3>(0, 0);
+            b += g.information;
         }
         // The lower triangle is what the factorisation reads; rows of a
         // column-major array are its columns, fine for a symmetric matrix.
@@ -510,6 +521,7 @@ impl Recursive {
         &mut self,
         readings: &[f64],
         ages_s: Option<&[f64]>,
+        gyro: Option<&GyroInformation>,
         dt_s: f64,
     ) -> Result<FilterStep, SolverError> {
         check_sample(readings, self.zcols.len(), dt_s)?;
@@ -521,17 +533,26 @@ impl Recursive {
                 (x, p, self.iterations, false)
             }
             None => {
+                // Gyros that see every axis anchor the sign from the start.
+                if let Some(g) = gyro.filter(|_| self.prior.is_none())
+                    && let Some(inv) = g.information.try_inverse().filter(|_| g.axes >= 3)
+                {
+                    self.prior = Some(inv * g.weighted_rate);
+                }
                 let (x, p) = self.initialise(readings, ages_s, dt_s)?;
                 (x, p, self.iterations.max(FIRST_ITERATIONS), true)
             }
         };
+        if gyro.is_some_and(|g| g.axes >= 3 && g.information.determinant() > 0.0) {
+            self.anchored = true;
+        }
         let lp = spd::cholesky(&p_pred.data.0).ok_or(SolverError::Singular { what: "predicted covariance" })?;
         let lambda_pred = Matrix9::from_data(ArrayStorage(spd::inverse(&lp)));
         let mut xj = x_pred;
         let mut chol = None;
         for it in 0..iters {
             let GaussNewtonStep { x: xn, chol: c, decrement } =
-                Self::gauss_newton(&k, &z, &x_pred, &lambda_pred, &xj, it > 0)?;
+                Self::gauss_newton(&k, &z, &x_pred, &lambda_pred, &xj, it > 0, gyro)?;
             xj = xn;
             chol = Some(c);
             if decrement < CONVERGED_DECREMENT {
@@ -560,11 +581,21 @@ impl RateSolver for Recursive {
     }
 
     fn step(&mut self, readings: &[f64], dt_s: f64) -> Result<RateSolution, SolverError> {
-        self.step_recorded(readings, None, dt_s).map(|r| r.solution())
+        self.step_recorded(readings, None, None, dt_s).map(|r| r.solution())
     }
 
     fn step_aged(&mut self, readings: &[f64], ages_s: &[f64], dt_s: f64) -> Result<RateSolution, SolverError> {
-        self.step_recorded(readings, Some(ages_s), dt_s).map(|r| r.solution())
+        self.step_recorded(readings, Some(ages_s), None, dt_s).map(|r| r.solution())
+    }
+
+    fn step_fused(
+        &mut self,
+        readings: &[f64],
+        ages_s: Option<&[f64]>,
+        gyro: &GyroInformation,
+        dt_s: f64,
+    ) -> Result<RateSolution, SolverError> {
+        self.step_recorded(readings, ages_s, Some(gyro), dt_s).map(|r| r.solution())
     }
 
     fn set_rate_prior(&mut self, omega_ib_b: Vector3<f64>) {

@@ -28,7 +28,7 @@
 //! of the data.
 
 use crate::recursive::{FilterStep, Matrix9, Vector9};
-use crate::{RateSolution, RateSolver, Recursive, SolverError};
+use crate::{GyroInformation, RateSolution, RateSolver, Recursive, SolverError};
 use std::collections::VecDeque;
 
 /// Fixed-lag RTS smoother (see the [module docs](self)).
@@ -82,21 +82,39 @@ impl FixedLagSmoother {
     /// non-finite backward pass (overflow on absurd input) is an error,
     /// and so is every later `push` or `finish`: the samples held are lost.
     pub fn push(&mut self, readings: &[f64], dt_s: f64) -> Result<(), SolverError> {
-        self.push_inner(readings, None, dt_s)
+        self.push_inner(readings, None, None, dt_s)
     }
 
     /// [`Self::push`] with the chips' sample ages, as
     /// [`RateSolver::step_aged`] (the filter must be built with a clock
     /// nuisance).
     pub fn push_aged(&mut self, readings: &[f64], ages_s: &[f64], dt_s: f64) -> Result<(), SolverError> {
-        self.push_inner(readings, Some(ages_s), dt_s)
+        self.push_inner(readings, Some(ages_s), None, dt_s)
     }
 
-    fn push_inner(&mut self, readings: &[f64], ages_s: Option<&[f64]>, dt_s: f64) -> Result<(), SolverError> {
+    /// [`Self::push`] (with ages where given) with the sample's gyro
+    /// readings fused, as [`RateSolver::step_fused`].
+    pub fn push_fused(
+        &mut self,
+        readings: &[f64],
+        ages_s: Option<&[f64]>,
+        gyro: &GyroInformation,
+        dt_s: f64,
+    ) -> Result<(), SolverError> {
+        self.push_inner(readings, ages_s, Some(gyro), dt_s)
+    }
+
+    fn push_inner(
+        &mut self,
+        readings: &[f64],
+        ages_s: Option<&[f64]>,
+        gyro: Option<&GyroInformation>,
+        dt_s: f64,
+    ) -> Result<(), SolverError> {
         if self.failed {
             return Err(NON_FINITE);
         }
-        let step = self.filter.step_recorded(readings, ages_s, dt_s)?;
+        let step = self.filter.step_recorded(readings, ages_s, gyro, dt_s)?;
         self.window.push_back(step);
         if self.window.len() >= 2 * self.lag {
             self.release(self.window.len() - self.lag)?;

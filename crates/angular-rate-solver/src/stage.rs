@@ -3,7 +3,7 @@
 //! solver ([`Direct`]) or some samples later for the
 //! [`crate::FixedLagSmoother`], and all of them after [`RateStage::finish`].
 
-use crate::{RateSolution, RateSolver, SolverError};
+use crate::{GyroInformation, RateSolution, RateSolver, SolverError};
 
 /// Samples in, solutions out in sample order.
 pub trait RateStage {
@@ -12,6 +12,17 @@ pub trait RateStage {
     /// on, `dt_s` since the previous sample. A refused sample leaves the
     /// stage as it was.
     fn push(&mut self, readings: &[f64], ages_s: Option<&[f64]>, dt_s: f64) -> Result<(), SolverError>;
+
+    /// [`RateStage::push`] with the sample's gyro readings fused
+    /// ([`RateSolver::step_fused`]); a stage whose solver does not fuse
+    /// gyros refuses it ([`SolverError::NoGyroFusion`]).
+    fn push_fused(
+        &mut self,
+        readings: &[f64],
+        ages_s: Option<&[f64]>,
+        gyro: &GyroInformation,
+        dt_s: f64,
+    ) -> Result<(), SolverError>;
 
     /// The oldest solution not yet taken, once it is ready.
     fn pop(&mut self) -> Option<RateSolution>;
@@ -48,6 +59,17 @@ impl<S: RateSolver + ?Sized> RateStage for Direct<S> {
         Ok(())
     }
 
+    fn push_fused(
+        &mut self,
+        readings: &[f64],
+        ages_s: Option<&[f64]>,
+        gyro: &GyroInformation,
+        dt_s: f64,
+    ) -> Result<(), SolverError> {
+        self.ready = Some(self.solver.step_fused(readings, ages_s, gyro, dt_s)?);
+        Ok(())
+    }
+
     fn pop(&mut self) -> Option<RateSolution> {
         self.ready.take()
     }
@@ -63,6 +85,16 @@ impl RateStage for crate::FixedLagSmoother {
             None => crate::FixedLagSmoother::push(self, readings, dt_s),
             Some(a) => self.push_aged(readings, a, dt_s),
         }
+    }
+
+    fn push_fused(
+        &mut self,
+        readings: &[f64],
+        ages_s: Option<&[f64]>,
+        gyro: &GyroInformation,
+        dt_s: f64,
+    ) -> Result<(), SolverError> {
+        crate::FixedLagSmoother::push_fused(self, readings, ages_s, gyro, dt_s)
     }
 
     fn pop(&mut self) -> Option<RateSolution> {

@@ -409,7 +409,11 @@ impl ReportWriter {
             }
             let crb = steps(&|b| b.median_rel_sqrt_crb_clock.or(b.median_rel_sqrt_crb));
             if !crb.is_empty() {
-                s.push(Series { name: "√CRB at the solver's σ (median per band)".into(), points: crb, mark: Mark::Line });
+                s.push(Series {
+                    name: "√CRB at the solver's σ (median per band)".into(),
+                    points: crb,
+                    mark: Mark::Line,
+                });
             }
             let chart = Chart {
                 title: "Relative rate error against the gyro rate".into(),
