@@ -54,6 +54,7 @@ fn replay(path: &Path, geometry: &GeometryFile, config: &ReplayConfig) {
         calibration: None,
         truth: None,
         timing: None,
+        gyro_range_rad_s: geometry.gyro_range_rad_s(),
         initial: Some(NavState {
             time_s: 0.0,
             lat_rad: 0.8,
@@ -94,6 +95,12 @@ fuzz_target!(|data: &[u8]| {
         ReplayConfig::default(),
         ReplayConfig { solver: Some(SolverChoice::Lsq), ..ReplayConfig::default() },
         ReplayConfig { solver: Some(SolverChoice::Recursive), smooth_lag_samples: Some(3), ..ReplayConfig::default() },
+        ReplayConfig {
+            solver: Some(SolverChoice::Fused),
+            gyro_range_rad_s: Some(1.0),
+            smooth_lag_samples: Some(3),
+            ..ReplayConfig::default()
+        },
     ];
     for config in &configs {
         if let Some(g) = &embedded {

@@ -19,7 +19,9 @@ pub struct Args {
     /// Angular-rate solver (default: closed form for the six radial
     /// accelerometers, the recursive estimator smoothed for arrays of IMUs,
     /// least squares otherwise).
-    /// One of closed-form, lsq, recursive, ml.
+    /// One of closed-form, lsq, recursive, ml, fused (the recursive
+    /// estimator with the log's gyros as a further measurement; a
+    /// saturated gyro axis drops out of its sample).
     #[arg(long, value_parser = super::parse_solver)]
     pub solver: Option<SolverChoice>,
     /// Reading noise σ the solver assumes, m/s² (default: the calibration
@@ -50,6 +52,16 @@ pub struct Args {
     /// error (a log with an hour-long hole is two recordings: split it).
     #[arg(long, value_name = "SECONDS", default_value_t = abins_pipeline::DEFAULT_MAX_GAP_S)]
     pub max_gap: f64,
+    /// Fused solver: white noise σ of a gyro axis reading, deg/s (default 0.1).
+    #[arg(long, value_name = "DEG_S")]
+    pub gyro_sigma: Option<f64>,
+    /// Fused solver: scale-factor σ of a gyro reading, fraction of it (default 0.005).
+    #[arg(long, value_name = "FRACTION")]
+    pub gyro_scale_sigma: Option<f64>,
+    /// The gyros' range instead of the log's, deg/s; every gyro reading is
+    /// clipped at it (emulates a smaller gyro on a recording).
+    #[arg(long, value_name = "DEG_S")]
+    pub gyro_range: Option<f64>,
     /// Smooth the recursive estimator (fixed-lag RTS): for replay, where the
     /// whole log is there, each ω also uses the samples after it. The
     /// default with the recursive estimator; needs `--solver recursive`.
@@ -116,6 +128,9 @@ impl Args {
             rate_algorithm: self.rate_algorithm.algorithm(),
             earth: self.earth.earth_model(),
             max_gap_s: self.max_gap,
+            gyro_sigma_rad_s: self.gyro_sigma.map(f64::to_radians),
+            gyro_scale_sigma: self.gyro_scale_sigma,
+            gyro_range_rad_s: self.gyro_range.map(f64::to_radians),
         }
     }
 

@@ -7,7 +7,9 @@
 //! sample. An axis at or beyond its range (saturated) or missing is simply
 //! not added, so it drops out of that sample's update instead of pulling
 //! the estimate to the rail; with every axis out the sample is the
-//! accelerometers' alone. The Cramér–Rao bound with gyros
+//! accelerometers' alone. Gyros sampled `d` later than the accelerometers
+//! measure `ω + d ε` ([`GyroInformation::delay_s`]), still linear in the
+//! state. The Cramér–Rao bound with gyros
 //! ([`crate::crb`]) adds the same `I₃ / σ_g²` per triad.
 
 use crate::SolverError;
@@ -25,6 +27,10 @@ pub struct GyroInformation {
     pub axes: usize,
     /// Axes left out (saturated or not finite).
     pub dropped: usize,
+    /// How much later than the accelerometers the gyros sampled, s: they
+    /// then measure `ω + delay·ε` of the accelerometers' instant (the
+    /// calibration's `accel_delay_s`, positive when the accelerometers lag).
+    pub delay_s: f64,
 }
 
 impl GyroInformation {

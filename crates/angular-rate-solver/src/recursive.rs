@@ -400,10 +400,14 @@ impl Recursive {
         rhs.fixed_rows_mut::<3>(6).copy_from(&r.fixed_rows::<3>(0));
         rhs -= lambda_pred * (xj - x_pred);
         if let Some(g) = gyro {
-            // The gyros' term of the cost, Σ (g − u·ω)²/σ², linear in ω.
-            let w = xj.fixed_rows::<3>(0);
+            // The gyros' term of the cost, Σ (g − u·(ω + d ε))²/σ², linear
+            // in (ω, ε): gradient along (I, d I).
+            let seen = xj.fixed_rows::<3>(0) + g.delay_s * xj.fixed_rows::<3>(3);
+            let r_g = g.weighted_rate - g.information * seen;
             let mut top = rhs.fixed_rows_mut::<3>(0);
-            top += g.weighted_rate - g.information * w;
+            top += r_g;
+            let mut mid = rhs.fixed_rows_mut::<3>(3);
+            mid += g.delay_s * r_g;
         }
         // K J by blocks (θ = (ω, ε, w_O)), then Jᵀ (K J).
         let mut kj = SMatrix::<f64, 12, 9>::zeros();
@@ -424,8 +428,17 @@ impl Recursive {
             b += kj.fixed_rows::<3>(0);
         }
         if let Some(g) = gyro {
+            let d = g.delay_s;
             let mut b = lambda.fixed_view_mut::<3, 3>(0, 0);
             b += g.information;
+            if d != 0.0 {
+                let mut b = lambda.fixed_view_mut::<3, 3>(0, 3);
+                b += d * g.information;
+                let mut b = lambda.fixed_view_mut::<3, 3>(3, 0);
+                b += d * g.information;
+                let mut b = lambda.fixed_view_mut::<3, 3>(3, 3);
+                b += d * d * g.information;
+            }
         }
         // The lower triangle is what the factorisation reads; rows of a
         // column-major array are its columns, fine for a symmetric matrix.

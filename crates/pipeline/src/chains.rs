@@ -9,8 +9,8 @@
 
 use crate::PipelineError;
 use abins_angular_rate::{
-    ClockNuisanceSpec, ClosedFormSixRadial, Direct, FixedLagSmoother, LeastSquares, MaximumLikelihood, RateSolution,
-    RateSolver, RateStage, Recursive,
+    ClockNuisanceSpec, ClosedFormSixRadial, Direct, FixedLagSmoother, GyroInformation, LeastSquares, MaximumLikelihood,
+    RateSolution, RateSolver, RateStage, Recursive,
 };
 use abins_attitude::{RateAlgorithm, RateSample};
 use abins_navigation::{EarthModel, ImuInput, NavState, StateDifference, Strapdown};
@@ -31,18 +31,28 @@ pub enum SolverChoice {
     Recursive,
     /// Per-sample maximum likelihood (Gauss–Newton on the exact model).
     Ml,
+    /// The recursive estimator with the log's gyros as a further
+    /// measurement of ω (`abins_angular_rate::gyro`): a saturated gyro
+    /// axis drops out of its sample's update.
+    Fused,
 }
 
 impl SolverChoice {
     /// Every choice, with its name on the command line and in files.
-    pub const ALL: [(SolverChoice, &'static str); 4] = [
+    pub const ALL: [(SolverChoice, &'static str); 5] = [
         (SolverChoice::ClosedForm, "closed-form"),
         (SolverChoice::Lsq, "lsq"),
         (SolverChoice::Recursive, "recursive"),
         (SolverChoice::Ml, "ml"),
+        (SolverChoice::Fused, "fused"),
     ];
 
-    /// The choice's name (`closed-form`, `lsq`, `recursive`, `ml`).
+    /// The recursive estimator, with or without gyros (smoothable).
+    pub fn is_recursive(self) -> bool {
+        matches!(self, SolverChoice::Recursive | SolverChoice::Fused)
+    }
+
+    /// The choice's name (`closed-form`, `lsq`, `recursive`, `ml`, `fused`).
     pub fn name(self) -> &'static str {
         Self::ALL.iter().find(|(c, _)| *c == self).map_or("?", |(_, n)| n)
     }
@@ -107,7 +117,7 @@ pub fn build_solver(
                 PipelineError::solver("least-squares solver (needs 12 or more independent elements)", e)
             })?)
         }
-        SolverChoice::Recursive => Box::new(
+        SolverChoice::Recursive | SolverChoice::Fused => Box::new(
             recursive_builder(geometry, sigmas_mps2, prior, tuning, clock)
                 .build()
                 .map_err(|e| PipelineError::solver("recursive solver", e))?,
@@ -178,7 +188,7 @@ pub fn build_rate_stage(
     match smooth_lag {
         None => Ok(Box::new(Direct::new(build_solver(choice, geometry, sigmas_mps2, prior, tuning, clock)?))),
         Some(lag) => {
-            if choice != SolverChoice::Recursive {
+            if !choice.is_recursive() {
                 return Err(PipelineError::Config(
                     "the smoother smooths the recursive estimator: use it with the recursive solver".into(),
                 ));
@@ -350,9 +360,14 @@ impl Chains {
         stamp_ns: i64,
         readings: &[f64],
         ages_s: Option<&[f64]>,
+        gyro: Option<&GyroInformation>,
     ) -> Result<(), PipelineError> {
         let dt = self.last_stamp_ns.map_or(self.nominal_dt_s, |t| (stamp_ns - t) as f64 * 1e-9);
-        self.rate.push(readings, ages_s, dt).map_err(|source| PipelineError::Rate { time_s, source })?;
+        match gyro {
+            None => self.rate.push(readings, ages_s, dt),
+            Some(g) => self.rate.push_fused(readings, ages_s, g, dt),
+        }
+        .map_err(|source| PipelineError::Rate { time_s, source })?;
         self.last_stamp_ns = Some(stamp_ns);
         self.pending_times_s.push_back(time_s);
         Ok(())

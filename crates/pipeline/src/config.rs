@@ -61,6 +61,15 @@ pub struct ReplayConfig {
     /// Longest time gap the chains integrate across, s; a longer one is an
     /// error.
     pub max_gap_s: f64,
+    /// Fused solver: white noise σ of a gyro axis reading, rad/s (default
+    /// [`crate::DEFAULT_GYRO_SIGMA_RAD_S`]).
+    pub gyro_sigma_rad_s: Option<f64>,
+    /// Fused solver: scale-factor σ of a gyro reading, a fraction of it
+    /// (default [`crate::DEFAULT_GYRO_SCALE_SIGMA`]).
+    pub gyro_scale_sigma: Option<f64>,
+    /// The gyros' range, rad/s, instead of the log's; every gyro reading is
+    /// clipped at it (a smaller gyro emulated on a recording).
+    pub gyro_range_rad_s: Option<f64>,
 }
 
 impl Default for ReplayConfig {
@@ -76,6 +85,9 @@ impl Default for ReplayConfig {
             rate_algorithm: RateAlgorithm::Quadratic,
             earth: EarthModel::default(),
             max_gap_s: DEFAULT_MAX_GAP_S,
+            gyro_sigma_rad_s: None,
+            gyro_scale_sigma: None,
+            gyro_range_rad_s: None,
         }
     }
 }
@@ -91,6 +103,21 @@ impl ReplayConfig {
             && !(s > 0.0 && s.is_finite())
         {
             return bad(format!("--sigma must be a positive number of m/s2 (reading_sigma_mps2), got {s}"));
+        }
+        for (flag, v) in [
+            ("--gyro-sigma (gyro_sigma_rad_s)", self.gyro_sigma_rad_s),
+            ("--gyro-range (gyro_range_rad_s)", self.gyro_range_rad_s),
+        ] {
+            if let Some(x) = v
+                && !(x > 0.0 && x.is_finite())
+            {
+                return bad(format!("{flag} must be positive and finite, got {x}"));
+            }
+        }
+        if let Some(k) = self.gyro_scale_sigma
+            && !(k >= 0.0 && k.is_finite())
+        {
+            return bad(format!("--gyro-scale-sigma (gyro_scale_sigma) must be >= 0 and finite, got {k}"));
         }
         if self.smooth_lag_samples == Some(0) {
             return bad("--smooth-lag must be at least 1 sample (smooth_lag_samples)".into());
@@ -116,6 +143,9 @@ impl ReplayConfig {
             (self.smooth_lag_samples.is_some(), "smooth_lag_samples"),
             (self.clock_model != d.clock_model, "clock_model"),
             (self.clock_tracking != d.clock_tracking, "clock_tracking"),
+            (self.gyro_sigma_rad_s.is_some(), "gyro_sigma_rad_s"),
+            (self.gyro_scale_sigma.is_some(), "gyro_scale_sigma"),
+            (self.gyro_range_rad_s.is_some(), "gyro_range_rad_s"),
         ] {
             if given {
                 v.push(name);

@@ -51,7 +51,7 @@
 //! let f = Vector3::new(0.0, 0.0, -9.81);
 //! let readings: Vec<f64> = geometry.elements().iter().map(|e| e.axis.dot(&f)).collect();
 //! for k in 0..10i64 {
-//!     chains.push(k as f64 * 1e-3, k * 1_000_000, &readings, None)?;
+//!     chains.push(k as f64 * 1e-3, k * 1_000_000, &readings, None, None)?;
 //!     let step = chains.advance(None)?.expect("a solver's solution is ready at once");
 //!     assert!(step.accel.v_n.norm() < 1e-9);
 //! }
@@ -68,6 +68,7 @@ mod clock_stage;
 pub mod config;
 pub mod demo;
 mod error;
+mod fusion;
 mod log;
 mod outputs;
 pub mod replay;
@@ -84,6 +85,7 @@ pub use chains::{
 };
 pub use config::{CalibrationConfig, ClockTracking, DEFAULT_MAX_GAP_S, DEFAULT_READING_SIGMA_MPS2, ReplayConfig};
 pub use error::PipelineError;
+pub use fusion::{DEFAULT_GYRO_SCALE_SIGMA, DEFAULT_GYRO_SIGMA_RAD_S};
 pub use log::{Log, LogReader};
 pub use outputs::{
     DEFAULT_DISPLAY_RATE_HZ, FrameConvention, McapSink, NavMcapWriter, OutputOptions, Outputs, ReplayFiles, replay_log,

@@ -553,8 +553,15 @@ pub fn replay_log(
         None => None,
     };
     let name = path.display().to_string();
-    let setup =
-        ReplaySetup { name: name.clone(), geometry: geometry.geometry().clone(), calibration, truth, timing, initial };
+    let setup = ReplaySetup {
+        name: name.clone(),
+        geometry: geometry.geometry().clone(),
+        calibration,
+        truth,
+        timing,
+        initial,
+        gyro_range_rad_s: geometry.gyro_range_rad_s(),
+    };
     let mut outputs = Outputs::create(
         files.out.as_deref(),
         files.report.as_deref(),

@@ -5,6 +5,7 @@
 
 use crate::clock_stage::{Aged, ClockStage};
 use crate::config::{ClockTracking, DEFAULT_READING_SIGMA_MPS2, ReplayConfig};
+use crate::fusion::{GyroFusion, clip_gyros};
 use crate::{
     BandSummary, ChainErrors, Chains, DEFAULT_SMOOTH_LAG_SAMPLES, FIRST_SAMPLE_DT_S, PipelineError, RateBands,
     RecursiveTuning, SolverChoice, Step, build_rate_stage,
@@ -40,6 +41,9 @@ pub struct ReplaySetup {
     /// sample's). `None`: the truth's at the first sample; an error without
     /// truth.
     pub initial: Option<NavState>,
+    /// The gyros' range as the log declares it, rad/s (saturation for the
+    /// fused solver; `ReplayConfig::gyro_range_rad_s` overrides it).
+    pub gyro_range_rad_s: Option<f64>,
 }
 
 /// Everything done with one sample once both chains have it.
@@ -126,7 +130,7 @@ impl EstimatorUsed {
                 SolverChoice::Lsq
             }
         });
-        let recursive = solver == SolverChoice::Recursive;
+        let recursive = solver.is_recursive();
         if (config.smooth == Some(true) || config.smooth_lag_samples.is_some()) && !recursive {
             return Err(PipelineError::Config(format!(
                 "--smooth and --smooth-lag (smooth, smooth_lag_samples) smooth the recursive estimator: use them \
@@ -351,6 +355,8 @@ pub struct Replay {
     warnings: Vec<String>,
     /// Solved samples whose buffers the next reads reuse.
     spare: Vec<ArraySample>,
+    /// The fused solver's gyro model.
+    fusion: Option<GyroFusion>,
 }
 
 impl Replay {
@@ -385,6 +391,7 @@ impl Replay {
             .as_ref()
             .and_then(|c| c.accel_delay_s)
             .filter(|_| estimator.solver != SolverChoice::ClosedForm);
+        let estimator_is_fused = estimator.solver == SolverChoice::Fused;
         let stats = Stats {
             accel_vs_gyro: ChainErrors::default(),
             accel_vs_truth: ChainErrors::default(),
@@ -410,6 +417,8 @@ impl Replay {
             gaps: Gaps::default(),
             warnings: Vec::new(),
             spare: Vec::new(),
+            fusion: (estimator_is_fused)
+                .then(|| GyroFusion::new(config, &setup.geometry, setup.calibration.as_ref(), setup.gyro_range_rad_s)),
             setup,
         })
     }
@@ -433,6 +442,9 @@ impl Replay {
     /// One sample, in time order; every sample whose solution is ready goes
     /// to `sink`.
     pub fn push(&mut self, mut s: ArraySample, sink: &mut dyn Sink) -> Result<(), PipelineError> {
+        if let Some(r) = self.config.gyro_range_rad_s {
+            clip_gyros(&mut s, &self.setup.geometry, r);
+        }
         if let Some(c) = &self.setup.calibration {
             c.correct_readings(&self.setup.geometry, &mut s.readings_mps2)
                 .map_err(PipelineError::sensor(|| format!("applying the calibration at t = {} s", s.time_s)))?;
@@ -451,7 +463,8 @@ impl Replay {
         r.last_stamp_ns = s.stamp_ns;
         match &mut r.clock {
             None => {
-                r.chains.push(s.time_s, s.stamp_ns, &s.readings_mps2, None)?;
+                let gyro = self.fusion.as_ref().map(|f| f.information(&s)).transpose()?;
+                r.chains.push(s.time_s, s.stamp_ns, &s.readings_mps2, None, gyro.as_ref())?;
                 r.pending.push_back((s, None));
             }
             Some(c) => c.push(&self.solver_geometry, s)?,
@@ -653,7 +666,8 @@ impl Replay {
             }
             let Some((s, ages)) = r.clock.as_mut().and_then(ClockStage::pop) else { return Ok(()) };
             self.stats.samples_with_ages += u64::from(ages.is_some());
-            r.chains.push(s.time_s, s.stamp_ns, &s.readings_mps2, ages.as_deref())?;
+            let gyro = self.fusion.as_ref().map(|f| f.information(&s)).transpose()?;
+            r.chains.push(s.time_s, s.stamp_ns, &s.readings_mps2, ages.as_deref(), gyro.as_ref())?;
             r.pending.push_back((s, ages));
         }
     }

@@ -88,7 +88,7 @@ fn at_rest() -> (ArrayGeometry, Vec<f64>, NavState) {
 fn drain(mut chains: Chains, readings: &[f64], n: i64) -> Vec<f64> {
     let mut out = Vec::new();
     for k in 0..n {
-        chains.push(k as f64 * 1e-3, k * 1_000_000, readings, None).unwrap();
+        chains.push(k as f64 * 1e-3, k * 1_000_000, readings, None, None).unwrap();
         while let Some(step) = chains.advance(Some(Vector3::zeros())).unwrap() {
             out.push(step.accel.time_s);
             assert!(step.gyro.is_some());

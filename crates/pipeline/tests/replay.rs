@@ -36,6 +36,7 @@ fn setup(geometry: &ArrayGeometry, truth: Trajectory, calibration: Option<Calibr
         truth: Some(truth),
         timing: None,
         initial: None,
+        gyro_range_rad_s: None,
     }
 }
 
@@ -214,4 +215,44 @@ fn no_initial_state_and_no_truth_is_an_error() {
     assert!(err.contains("no initial state"), "{err}");
     let empty = Replay::new(&ReplayConfig::default(), setup(&geometry, tumbling(1.0), None)).unwrap();
     assert!(empty.finish(&mut ()).unwrap_err().to_string().contains("no array samples"));
+}
+
+/// `--solver fused` on a simulated array of IMUs with realistic errors and
+/// the gyros clipped at half the trajectory's peak rate (`--gyro-range`):
+/// it runs through the pipeline (the IMUs' own gyros, calibrated, each
+/// axis dropped where clipped) and its rate error against the truth is
+/// below the accelerometers' alone (the gyros' σ set to their error
+/// model's bias and scale error).
+#[test]
+fn val_fused_through_clipped_gyros_beats_the_accelerometers_alone() {
+    let geometry = ArrayGeometry::cube_corner_triads(0.05).unwrap();
+    let duration_s = 3.0;
+    let peak = (0..3000).map(|k| tumbling(duration_s).state_at(k as f64 * 1e-3).omega_ib_b.amax()).fold(0.0, f64::max);
+    let mut rms = Vec::new();
+    for solver in [SolverChoice::Recursive, SolverChoice::Fused] {
+        let mut sim = Simulation::try_new(
+            tumbling(duration_s),
+            geometry.clone(),
+            &ErrorSpec::realistic(),
+            &GyroErrorSpec::realistic(),
+            500.0,
+            3,
+        )
+        .unwrap();
+        // The gyros' σ as their error model has them (0.5 °/s bias, 1 % scale).
+        let config = ReplayConfig {
+            solver: Some(solver),
+            gyro_range_rad_s: Some(0.5 * peak),
+            gyro_sigma_rad_s: Some(0.5f64.to_radians()),
+            gyro_scale_sigma: Some(0.01),
+            ..ReplayConfig::default()
+        };
+        let summary =
+            run_checked(Replay::new(&config, setup(&geometry, tumbling(duration_s), None)).unwrap(), &mut sim);
+        assert_eq!(summary.solver, solver);
+        assert!(summary.gyro_saturated_samples > summary.samples_read / 10, "{}", summary.gyro_saturated_samples);
+        rms.push(summary.comparison.accel_vs_truth.unwrap().rate_dps.rmse);
+    }
+    println!("rate RMSE against the truth: accelerometers {:.3} °/s, fused {:.3} °/s", rms[0], rms[1]);
+    assert!(rms[1] < 0.95 * rms[0], "fused {} °/s, accelerometers alone {} °/s", rms[1], rms[0]);
 }

@@ -1,0 +1,95 @@
+#!/usr/bin/env python3
+"""Gyros and accelerometers in one estimator on the MIMU4444 recordings
+(issue 15, part 2), against the unclipped gyros.
+
+For each pair (calibrated on one experiment, replayed on the other) it runs
+`abins replay` three times with default settings otherwise:
+
+  accel-only      the default solver (the accelerometers alone; the gyros
+                  only score it)
+  fused           --solver fused (the four IMUs' gyros and the
+                  accelerometers in the recursive filter)
+  fused, 1000     --solver fused --gyro-range 1000: every gyro clipped at
+                  1000 deg/s, as a smaller gyro would have read; a clipped
+                  axis drops out of its sample
+
+and scores each run's estimate (timeseries.csv, `w*_accel`) against the
+unclipped gyro mean of the plain run (`w*_gyro`, absent where the real
+2000 deg/s gyros saturate), per band of that rate: the median and 90th
+percentile of |w - w_gyro| / |w_gyro|, and the sample count.
+
+    python3 benchsuite/mimu4444_fused.py      # MIMU4444_DIR (default ../shared/data/mimu4444)
+
+Needs only python3; the calibration files come from benchsuite/mimu4444_eval.sh
+(run it first). Writes under benchsuite/out/mimu4444/fused/.
+"""
+import csv
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+DATA = Path(os.environ.get("MIMU4444_DIR", ROOT.parent / "shared" / "data" / "mimu4444"))
+OUT = ROOT / "benchsuite" / "out" / "mimu4444"
+BANDS = [(300, 1000), (1000, 1500), (1500, 2000)]
+RUNS = [("accel-only", []), ("fused", ["--solver", "fused"]),
+        ("fused, 1000", ["--solver", "fused", "--gyro-range", "1000"])]
+
+
+def series(report):
+    """time -> (w_accel, w_gyro or None), rad/s."""
+    out = {}
+    with open(report / "timeseries.csv", newline="") as f:
+        for row in csv.DictReader(f):
+            wa = tuple(float(row[f"w{c}_accel"]) for c in "xyz")
+            g = [row[f"w{c}_gyro"] for c in "xyz"]
+            wg = tuple(float(x) for x in g) if all(x not in ("", "nan", "NaN") for x in g) else None
+            if wg is not None and any(math.isnan(x) for x in wg):
+                wg = None
+            out[row["time"]] = (wa, wg)
+    return out
+
+
+def quantile(v, q):
+    v = sorted(v)
+    return v[min(len(v) - 1, int(q * len(v)))] if v else float("nan")
+
+
+def main():
+    if not (DATA / "exp1.mcap").exists():
+        print(f"no {DATA / 'exp1.mcap'}: nothing to evaluate")
+        return
+    subprocess.check_call(["cargo", "build", "-q", "--release"], cwd=ROOT)
+    abins = str(ROOT / "target" / "release" / "abins")
+    work = OUT / "fused"
+    work.mkdir(parents=True, exist_ok=True)
+    print("| calibrated on | evaluated on | estimator | band deg/s (unclipped gyro) | samples | median | p90 |")
+    print("|---|---|---|---|---|---|---|")
+    for cal, exp in [("exp2", "exp1"), ("exp1", "exp2")]:
+        calib = OUT / f"calib_{cal}.toml"
+        if not calib.exists():
+            sys.exit(f"{calib} missing: run benchsuite/mimu4444_eval.sh first")
+        runs = {}
+        for name, flags in RUNS:
+            report = work / f"{cal}_{exp}_{name.replace(', ', '_')}"
+            subprocess.check_call([abins, "replay", "--quiet", str(DATA / f"{exp}.mcap"), "--calibration",
+                                   str(calib), "--report", str(report)] + flags, stdout=subprocess.DEVNULL)
+            runs[name] = series(report)
+        reference = {t: wg for t, (_, wg) in runs["accel-only"].items() if wg is not None}
+        for name, _ in RUNS:
+            for lo, hi in BANDS:
+                rel = []
+                for t, wg in reference.items():
+                    n = math.sqrt(sum(x * x for x in wg))
+                    if not (math.radians(lo) <= n < math.radians(hi)) or t not in runs[name]:
+                        continue
+                    w = runs[name][t][0]
+                    rel.append(math.sqrt(sum((a - b) ** 2 for a, b in zip(w, wg))) / n)
+                print(f"| {cal} | {exp} | {name} | {lo}-{hi} | {len(rel)} | {quantile(rel, 0.5):.4f} |"
+                      f" {quantile(rel, 0.9):.4f} |")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,123 @@
+//! The gyros' part of the fused solver (`--solver fused`): each sample's
+//! gyro readings as [`GyroInformation`] for the recursive estimator, and
+//! `--gyro-range`, which clips a recording's gyros to emulate a smaller
+//! one.
+//!
+//! An array of IMUs gives every IMU's gyro triad separately (its own axes,
+//! its calibrated bias, its own saturation); a log with one reference gyro
+//! gives that. An axis at [`GYRO_SATURATION_FRACTION`] of the range or
+//! beyond drops out of its sample's update. The noise of an axis reading
+//! `g` is `σ² = σ_n² + (k g)²`: white noise plus a scale-factor error `k`
+//! (MEMS gyros' dominant error at high rates).
+
+use crate::{PipelineError, ReplayConfig};
+use abins_angular_rate::GyroInformation;
+use abins_calibration::Calibration;
+use abins_replay::GYRO_SATURATION_FRACTION;
+use abins_sensor_model::{ArrayGeometry, ArraySample};
+use nalgebra::{Matrix3, Vector3};
+
+/// Default [`ReplayConfig::gyro_sigma_rad_s`]: 0.1 °/s per sample.
+pub const DEFAULT_GYRO_SIGMA_RAD_S: f64 = 0.1 * std::f64::consts::PI / 180.0;
+
+/// Default [`ReplayConfig::gyro_scale_sigma`]: 0.5 % of the reading.
+pub const DEFAULT_GYRO_SCALE_SIGMA: f64 = 0.005;
+
+/// How one replay turns gyro readings into information on ω.
+#[derive(Debug, Clone)]
+pub(crate) struct GyroFusion {
+    sigma_rad_s: f64,
+    scale_sigma: f64,
+    /// Readings at or beyond this magnitude are saturated, rad/s.
+    saturated_at_rad_s: Option<f64>,
+    /// Per triad: its axes in the array frame and its gyro bias.
+    triads: Vec<(Matrix3<f64>, Vector3<f64>)>,
+    /// The calibrated mean gyro bias in array axes (for a reference gyro).
+    reference_bias_b: Vector3<f64>,
+    /// The calibration's accelerometer delay behind the gyros, s.
+    delay_s: f64,
+}
+
+impl GyroFusion {
+    /// For a replay of `geometry` whose gyros have `range_rad_s` (the
+    /// configuration's `--gyro-range` first).
+    pub(crate) fn new(
+        config: &ReplayConfig,
+        geometry: &ArrayGeometry,
+        calibration: Option<&Calibration>,
+        range_rad_s: Option<f64>,
+    ) -> Self {
+        let triads = geometry
+            .triads()
+            .iter()
+            .enumerate()
+            .map(|(i, t)| {
+                let bias = calibration
+                    .and_then(|c| c.triads.get(i))
+                    .and_then(|c| c.gyro_bias_rad_s)
+                    .map_or(Vector3::zeros(), Vector3::from);
+                (t.imu.array_from_sensor, bias)
+            })
+            .collect();
+        GyroFusion {
+            sigma_rad_s: config.gyro_sigma_rad_s.unwrap_or(DEFAULT_GYRO_SIGMA_RAD_S),
+            scale_sigma: config.gyro_scale_sigma.unwrap_or(DEFAULT_GYRO_SCALE_SIGMA),
+            saturated_at_rad_s: config.gyro_range_rad_s.or(range_rad_s).map(|r| GYRO_SATURATION_FRACTION * r),
+            triads,
+            reference_bias_b: calibration.map_or(Vector3::zeros(), |c| c.mean_gyro_bias_b(geometry)),
+            delay_s: calibration.and_then(|c| c.accel_delay_s).unwrap_or(0.0),
+        }
+    }
+
+    /// The gyro information of sample `s` (raw readings: the bias is taken
+    /// off here, saturation judged on what the gyro output).
+    pub(crate) fn information(&self, s: &ArraySample) -> Result<GyroInformation, PipelineError> {
+        let mut info = GyroInformation { delay_s: self.delay_s, ..GyroInformation::new() };
+        let mut add = |axis: Vector3<f64>, raw: f64, bias: f64| {
+            if self.saturated_at_rad_s.is_some_and(|r| raw.abs() >= r) {
+                info.dropped += 1;
+                return Ok(());
+            }
+            let sigma = self.sigma_rad_s.hypot(self.scale_sigma * raw);
+            info.add_axis(&axis, raw - bias, sigma, None)
+        };
+        let e = |e| PipelineError::solver("the gyro readings", e);
+        if !s.imu_gyros_sensor_rad_s.is_empty() {
+            for ((r, b), w) in self.triads.iter().zip(&s.imu_gyros_sensor_rad_s) {
+                for j in 0..3 {
+                    add(r.column(j).into_owned(), w[j], b[j]).map_err(e)?;
+                }
+            }
+        } else if let Some(w) = s.gyro_b_rad_s {
+            for (j, axis) in [Vector3::x(), Vector3::y(), Vector3::z()].into_iter().enumerate() {
+                add(axis, w[j], self.reference_bias_b[j]).map_err(e)?;
+            }
+        }
+        Ok(info)
+    }
+}
+
+/// `--gyro-range`: clip every gyro reading of `s` at ±`range_rad_s`, as a
+/// gyro of that range would have output, and judge saturation against it.
+/// The reference rate of an array of IMUs is again the mean of its
+/// (clipped) gyros in the array frame.
+pub(crate) fn clip_gyros(s: &mut ArraySample, geometry: &ArrayGeometry, range_rad_s: f64) {
+    let clip = |w: &mut Vector3<f64>| {
+        w.apply(|x| *x = x.clamp(-range_rad_s, range_rad_s));
+        w.iter().any(|x| x.abs() >= GYRO_SATURATION_FRACTION * range_rad_s)
+    };
+    if s.imu_gyros_sensor_rad_s.is_empty() {
+        if let Some(w) = &mut s.gyro_b_rad_s {
+            s.gyro_saturated |= clip(w);
+        }
+        return;
+    }
+    let mut sum = Vector3::zeros();
+    for (w, t) in s.imu_gyros_sensor_rad_s.iter_mut().zip(geometry.triads()) {
+        s.gyro_saturated |= clip(w);
+        sum += t.imu.array_from_sensor * *w;
+    }
+    if s.gyro_b_rad_s.is_some() {
+        s.gyro_b_rad_s = Some(sum / s.imu_gyros_sensor_rad_s.len() as f64);
+    }
+}
