@@ -95,6 +95,7 @@ fuzz_target!(|data: &[u8]| {
         ReplayConfig::default(),
         ReplayConfig { solver: Some(SolverChoice::Lsq), ..ReplayConfig::default() },
         ReplayConfig { solver: Some(SolverChoice::Recursive), smooth_lag_samples: Some(3), ..ReplayConfig::default() },
+        ReplayConfig { solver: Some(SolverChoice::Recursive), no_gyro: true, ..ReplayConfig::default() },
         ReplayConfig {
             solver: Some(SolverChoice::Fused),
             gyro_range_rad_s: Some(1.0),

@@ -62,6 +62,12 @@ pub struct Args {
     /// clipped at it (emulates a smaller gyro on a recording).
     #[arg(long, value_name = "DEG_S")]
     pub gyro_range: Option<f64>,
+    /// No gyro enters the estimate: the sign of ω from the accelerometers
+    /// alone (two sign hypotheses in the recursive estimator and its
+    /// smoother; the closed form keeps its own cue). Gyros and truth in the
+    /// log still score the result; summary.json lists the decisions.
+    #[arg(long)]
+    pub no_gyro: bool,
     /// Smooth the recursive estimator (fixed-lag RTS): for replay, where the
     /// whole log is there, each ω also uses the samples after it. The
     /// default with the recursive estimator; needs `--solver recursive`.
@@ -131,6 +137,7 @@ impl Args {
             gyro_sigma_rad_s: self.gyro_sigma.map(f64::to_radians),
             gyro_scale_sigma: self.gyro_scale_sigma,
             gyro_range_rad_s: self.gyro_range.map(f64::to_radians),
+            no_gyro: self.no_gyro,
         }
     }
 

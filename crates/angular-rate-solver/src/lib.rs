@@ -16,6 +16,7 @@ pub mod gyro;
 pub mod least_squares;
 pub mod maximum_likelihood;
 pub mod recursive;
+pub mod sign;
 pub mod smoother;
 pub mod stage;
 

@@ -177,6 +177,7 @@ impl RecursiveBuilder {
             prior: None,
             anchored: false,
             state: None,
+            last_evidence: 0.0,
         };
         out.set_pending(self.initial_rate);
         Ok(out)
@@ -201,6 +202,8 @@ pub struct Recursive {
     prior: Option<Vector3<f64>>,
     anchored: bool,
     state: Option<(Vector9, Matrix9)>,
+    /// The latest sample's evidence (see [`crate::sign`]).
+    last_evidence: f64,
 }
 
 /// Loose initial σ of ε (rad/s²) and w_O (m/s²) when no least squares is
@@ -357,21 +360,7 @@ impl Recursive {
         gyro: Option<&GyroInformation>,
     ) -> Result<GaussNewtonStep, SolverError> {
         let (wx, wy, wz) = (xj[0], xj[1], xj[2]);
-        // x_lin(θ) = (w_O, ε, W_xx, W_yy, W_zz, W_xy, W_xz, W_yz).
-        let xl = Vector12::from([
-            xj[6],
-            xj[7],
-            xj[8],
-            xj[3],
-            xj[4],
-            xj[5],
-            wx * wx,
-            wy * wy,
-            wz * wz,
-            wx * wy,
-            wx * wz,
-            wy * wz,
-        ]);
+        let xl = x_lin(xj);
         // ∂W/∂ω.
         let d = Matrix6x3::new(
             2.0 * wx,
@@ -463,6 +452,14 @@ impl Recursive {
         let decrement = rhs.dot(&dx);
         Ok(GaussNewtonStep { x: xj + dx, chol: l, decrement })
     }
+}
+
+/// `x_lin(θ) = (w_O, ε, W_xx, W_yy, W_zz, W_xy, W_xz, W_yz)` of a state
+/// `θ = (ω, ε, w_O)`, `W = ω ωᵀ` (SPEC §2's linear unknowns).
+#[inline(always)]
+fn x_lin(x: &Vector9) -> Vector12 {
+    let (wx, wy, wz) = (x[0], x[1], x[2]);
+    Vector12::from([x[6], x[7], x[8], x[3], x[4], x[5], wx * wx, wy * wy, wz * wz, wx * wy, wx * wz, wy * wz])
 }
 
 /// One filter step as the smoother needs it: the prediction the update
@@ -572,19 +569,43 @@ impl Recursive {
                 break;
             }
         }
-        let p = match chol {
-            Some(c) => Matrix9::from_data(ArrayStorage(spd::inverse(&c))),
-            None => {
-                return Err(SolverError::Singular { what: "filter information matrix" });
-            }
+        let Some(c) = chol else {
+            return Err(SolverError::Singular { what: "filter information matrix" });
         };
+        let p = Matrix9::from_data(ArrayStorage(spd::inverse(&c)));
+        // −2 log p(A | past) up to a constant of the readings alone (Laplace
+        // at the update): the MAP cost plus log det Λ_post − log det Λ_pred.
+        let log_det = |l: &[[f64; 9]; 9]| 2.0 * (0..9).map(|i| l[i][i].ln()).sum::<f64>();
+        let xl = x_lin(&xj);
+        let dx = xj - x_pred;
+        let evidence = xl.dot(&(k * xl)) - 2.0 * xl.dot(&z) + dx.dot(&(lambda_pred * dx)) + log_det(&c) + log_det(&lp);
         if xj.iter().any(|v| !v.is_finite()) {
             return Err(SolverError::Singular { what: "filter update (non-finite state)" });
         }
         let p = 0.5 * (p + p.transpose());
         self.state = Some((xj, p));
+        self.last_evidence = evidence;
         self.prior = None;
         Ok(FilterStep { dt_s, started, x_pred, p_pred, lambda_pred, x: xj, p, sign_ambiguous: !self.anchored })
+    }
+}
+
+impl Recursive {
+    /// The latest sample's evidence `−2 log p(A_k | A_<k)`, up to a
+    /// constant of the readings alone (the sign test's statistic).
+    pub fn last_evidence(&self) -> f64 {
+        self.last_evidence
+    }
+
+    /// A copy with ω reflected (`ω → −ω`, with the covariance's cross
+    /// terms): the other sign hypothesis on the same readings.
+    pub fn reflected(&self) -> Self {
+        let mut r = self.clone();
+        if let Some((x, p)) = &mut r.state {
+            crate::sign::reflect(x, p);
+        }
+        r.prior = r.prior.map(|w| -w);
+        r
     }
 }
 

@@ -66,6 +66,29 @@ impl FixedLagSmoother {
         })
     }
 
+    /// The filter being smoothed.
+    pub fn filter(&self) -> &Recursive {
+        &self.filter
+    }
+
+    /// A copy with ω reflected in the filter, every held step and every
+    /// solution not yet taken (the other sign hypothesis, [`crate::sign`]).
+    pub(crate) fn reflected_copy(&self) -> Self {
+        let mut r = self.clone();
+        r.filter = self.filter.reflected();
+        for s in &mut r.window {
+            crate::sign::reflect(&mut s.x_pred, &mut s.p_pred);
+            crate::sign::reflect(&mut s.x, &mut s.p);
+            let mut unused = Vector9::zeros();
+            crate::sign::reflect(&mut unused, &mut s.lambda_pred);
+        }
+        r.scratch.clear();
+        for s in &mut r.ready {
+            crate::stage::reflect_solution(s);
+        }
+        r
+    }
+
     /// The lag, samples.
     pub fn lag(&self) -> usize {
         self.lag

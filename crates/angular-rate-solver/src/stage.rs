@@ -29,6 +29,18 @@ pub trait RateStage {
 
     /// End of the data: release every solution held.
     fn finish(&mut self) -> Result<(), SolverError>;
+
+    /// The sign decisions of a [`crate::sign::SignTest`] so far (none for
+    /// other stages).
+    fn sign_decisions(&self) -> &[crate::sign::SignDecision] {
+        &[]
+    }
+
+    /// The sample (push index) at which a [`crate::sign::SignTest`]'s open
+    /// test started; `None` when none is open or the stage tests no sign.
+    fn sign_test_open_since(&self) -> Option<u64> {
+        None
+    }
 }
 
 /// Any [`RateSolver`] as a stage: each sample's solution is ready at once.
@@ -103,5 +115,44 @@ impl RateStage for crate::FixedLagSmoother {
 
     fn finish(&mut self) -> Result<(), SolverError> {
         crate::FixedLagSmoother::finish(self)
+    }
+}
+
+/// A solution with ω reflected (the other sign hypothesis's).
+pub(crate) fn reflect_solution(s: &mut RateSolution) {
+    s.omega_ib_b = -s.omega_ib_b;
+}
+
+impl crate::sign::Hypothesis for Direct<crate::Recursive> {
+    fn last_evidence(&self) -> f64 {
+        self.solver.last_evidence()
+    }
+
+    fn last_rate(&self) -> Option<(nalgebra::Vector3<f64>, nalgebra::Matrix3<f64>)> {
+        let (x, p) = self.solver.state()?;
+        Some((x.fixed_rows::<3>(0).into_owned(), p.fixed_view::<3, 3>(0, 0).into_owned()))
+    }
+
+    fn reflected(&self) -> Self {
+        let mut ready = self.ready;
+        if let Some(s) = &mut ready {
+            reflect_solution(s);
+        }
+        Direct { ready, solver: Box::new(self.solver.reflected()) }
+    }
+}
+
+impl crate::sign::Hypothesis for crate::FixedLagSmoother {
+    fn last_evidence(&self) -> f64 {
+        self.filter().last_evidence()
+    }
+
+    fn last_rate(&self) -> Option<(nalgebra::Vector3<f64>, nalgebra::Matrix3<f64>)> {
+        let (x, p) = self.filter().state()?;
+        Some((x.fixed_rows::<3>(0).into_owned(), p.fixed_view::<3, 3>(0, 0).into_owned()))
+    }
+
+    fn reflected(&self) -> Self {
+        self.reflected_copy()
     }
 }

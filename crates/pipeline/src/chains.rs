@@ -8,6 +8,7 @@
 //! and the error statistics of each against the other and against truth.
 
 use crate::PipelineError;
+use abins_angular_rate::sign::{SignDecision, SignTest};
 use abins_angular_rate::{
     ClockNuisanceSpec, ClosedFormSixRadial, Direct, FixedLagSmoother, GyroInformation, LeastSquares, MaximumLikelihood,
     RateSolution, RateSolver, RateStage, Recursive,
@@ -175,7 +176,11 @@ pub const DEFAULT_SMOOTH_LAG_SAMPLES: usize = 32;
 pub const FIRST_SAMPLE_DT_S: f64 = 1e-3;
 
 /// The rate stage of [`Chains`]: [`build_solver`]'s solver, or with
-/// `smooth_lag` (samples) the recursive estimator's fixed-lag smoother.
+/// `smooth_lag` (samples) the recursive estimator's fixed-lag smoother;
+/// with `sign_test` (no prior: the sign from the accelerometers alone) the
+/// recursive estimator or its smoother as two sign hypotheses
+/// (`abins_angular_rate::sign`).
+#[allow(clippy::too_many_arguments)]
 pub fn build_rate_stage(
     choice: SolverChoice,
     geometry: &ArrayGeometry,
@@ -184,7 +189,29 @@ pub fn build_rate_stage(
     tuning: &RecursiveTuning,
     smooth_lag: Option<usize>,
     clock: Option<ClockNuisanceSpec>,
+    sign_test: bool,
 ) -> Result<Box<dyn RateStage>, PipelineError> {
+    if sign_test {
+        if choice != SolverChoice::Recursive {
+            return Err(PipelineError::Config(format!(
+                "--no-gyro tests the sign with the recursive estimator (and the closed form keeps its own cue): \
+                 not with --solver {}",
+                choice.name()
+            )));
+        }
+        let filter = recursive_builder(geometry, sigmas_mps2, None, tuning, clock).build().map_err(|e| {
+            PipelineError::solver(
+                "recursive solver without a sign prior (--no-gyro needs 12 or more independent elements)",
+                e,
+            )
+        })?;
+        return Ok(match smooth_lag {
+            None => Box::new(SignTest::new(Direct::new(Box::new(filter)))),
+            Some(lag) => Box::new(SignTest::new(
+                FixedLagSmoother::new(filter, lag).map_err(|e| PipelineError::solver("smoother lag", e))?,
+            )),
+        });
+    }
     match smooth_lag {
         None => Ok(Box::new(Direct::new(build_solver(choice, geometry, sigmas_mps2, prior, tuning, clock)?))),
         Some(lag) => {
@@ -371,6 +398,16 @@ impl Chains {
         self.last_stamp_ns = Some(stamp_ns);
         self.pending_times_s.push_back(time_s);
         Ok(())
+    }
+
+    /// The rate stage's sign decisions so far (`--no-gyro`).
+    pub fn sign_decisions(&self) -> &[SignDecision] {
+        self.rate.sign_decisions()
+    }
+
+    /// The sample (push index) at which the open sign test started.
+    pub fn sign_test_open_since(&self) -> Option<u64> {
+        self.rate.sign_test_open_since()
     }
 
     /// End of the data: the smoother releases what it holds.

@@ -70,6 +70,11 @@ pub struct ReplayConfig {
     /// The gyros' range, rad/s, instead of the log's; every gyro reading is
     /// clipped at it (a smaller gyro emulated on a recording).
     pub gyro_range_rad_s: Option<f64>,
+    /// No gyro enters the estimate: the sign of ω comes from the
+    /// accelerometers alone (two sign hypotheses in the recursive
+    /// estimator, `abins_angular_rate::sign`; the closed form keeps its
+    /// own cue). Gyros and truth in the log still score the result.
+    pub no_gyro: bool,
 }
 
 impl Default for ReplayConfig {
@@ -88,6 +93,7 @@ impl Default for ReplayConfig {
             gyro_sigma_rad_s: None,
             gyro_scale_sigma: None,
             gyro_range_rad_s: None,
+            no_gyro: false,
         }
     }
 }
@@ -119,6 +125,9 @@ impl ReplayConfig {
         {
             return bad(format!("--gyro-scale-sigma (gyro_scale_sigma) must be >= 0 and finite, got {k}"));
         }
+        if self.no_gyro && self.solver == Some(crate::SolverChoice::Fused) {
+            return bad("--no-gyro and --solver fused exclude each other (no_gyro, solver)".into());
+        }
         if self.smooth_lag_samples == Some(0) {
             return bad("--smooth-lag must be at least 1 sample (smooth_lag_samples)".into());
         }
@@ -146,6 +155,7 @@ impl ReplayConfig {
             (self.gyro_sigma_rad_s.is_some(), "gyro_sigma_rad_s"),
             (self.gyro_scale_sigma.is_some(), "gyro_scale_sigma"),
             (self.gyro_range_rad_s.is_some(), "gyro_range_rad_s"),
+            (self.no_gyro, "no_gyro"),
         ] {
             if given {
                 v.push(name);

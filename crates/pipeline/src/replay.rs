@@ -174,6 +174,23 @@ impl EstimatorUsed {
     }
 }
 
+/// One sign decision of a `--no-gyro` replay.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct SignDecisionAt {
+    /// Time of the sample at which it was made, s.
+    pub time_s: f64,
+    /// Seconds from the test's start (the first sample, or where |ω| came
+    /// near zero) to the decision.
+    pub after_s: f64,
+    /// `−2 log` likelihood ratio of the kept sign over the other.
+    pub margin: f64,
+    /// The sign the estimator had was flipped.
+    pub flipped: bool,
+    /// Both hypotheses met (the motion started from rest and ε gave the
+    /// sign): nothing to decide.
+    pub agreed: bool,
+}
+
 /// What the clock model did.
 #[derive(Debug, Clone, Serialize)]
 pub struct ClockSummary {
@@ -278,6 +295,11 @@ pub struct Summary {
     pub truth: Option<String>,
     /// Both chains against each other and against truth.
     pub comparison: Comparison,
+    /// `--no-gyro`: each decision between the two signs of ω (the first,
+    /// and each after |ω| came near zero), at the sample where it was
+    /// made; samples before a decision are counted in
+    /// `degraded.sign_ambiguous`.
+    pub sign_decisions: Vec<SignDecisionAt>,
     /// What the caller should tell the user once (a gap, skipped messages).
     pub warnings: Vec<String>,
 }
@@ -357,6 +379,39 @@ pub struct Replay {
     spare: Vec<ArraySample>,
     /// The fused solver's gyro model.
     fusion: Option<GyroFusion>,
+    /// `--no-gyro`: the decisions so far, and when the open test started.
+    sign: SignLog,
+}
+
+/// The sign decisions of a `--no-gyro` replay, dated.
+#[derive(Debug, Default)]
+struct SignLog {
+    decisions: Vec<SignDecisionAt>,
+    /// Samples pushed into the chains.
+    pushed: u64,
+    /// Time of the sample at which the open test started.
+    open_since_s: Option<f64>,
+}
+
+impl SignLog {
+    /// After a push into `chains` of the sample at `time_s`.
+    fn note(&mut self, chains: &Chains, time_s: f64) {
+        let k = self.pushed;
+        self.pushed += 1;
+        if chains.sign_test_open_since() == Some(k) {
+            self.open_since_s = Some(time_s);
+        }
+        for d in &chains.sign_decisions()[self.decisions.len()..] {
+            let start = self.open_since_s.take().unwrap_or(time_s);
+            self.decisions.push(SignDecisionAt {
+                time_s,
+                after_s: time_s - start,
+                margin: d.margin,
+                flipped: d.flipped,
+                agreed: d.agreed,
+            });
+        }
+    }
 }
 
 impl Replay {
@@ -417,6 +472,7 @@ impl Replay {
             gaps: Gaps::default(),
             warnings: Vec::new(),
             spare: Vec::new(),
+            sign: SignLog::default(),
             fusion: (estimator_is_fused)
                 .then(|| GyroFusion::new(config, &setup.geometry, setup.calibration.as_ref(), setup.gyro_range_rad_s)),
             setup,
@@ -465,6 +521,7 @@ impl Replay {
             None => {
                 let gyro = self.fusion.as_ref().map(|f| f.information(&s)).transpose()?;
                 r.chains.push(s.time_s, s.stamp_ns, &s.readings_mps2, None, gyro.as_ref())?;
+                self.sign.note(&r.chains, s.time_s);
                 r.pending.push_back((s, None));
             }
             Some(c) => c.push(&self.solver_geometry, s)?,
@@ -525,6 +582,7 @@ impl Replay {
                 accel_vs_truth: has_truth.then_some(st.accel_vs_truth),
                 gyro_vs_truth: (has_truth && has_gyro).then_some(st.gyro_vs_truth),
             },
+            sign_decisions: self.sign.decisions,
             warnings: self.warnings,
         })
     }
@@ -569,7 +627,8 @@ impl Replay {
         };
         // The sign of ω (SPEC §8) is anchored once, by the gyro at the
         // first sample where there is one, else by the truth; never again.
-        let prior = first.gyro_b_rad_s.or(truth_at_first.map(|t| t.omega_ib_b));
+        // `--no-gyro`: nothing anchors it; the accelerometers decide.
+        let prior = first.gyro_b_rad_s.or(truth_at_first.map(|t| t.omega_ib_b)).filter(|_| !self.config.no_gyro);
         let clocks =
             self.setup.calibration.as_ref().and_then(|c| c.clock.as_ref()).filter(|_| self.estimator.clock_model);
         let clock_spec = clocks.map(|_| abins_angular_rate::ClockNuisanceSpec { sigma_v_mps3: None });
@@ -601,6 +660,7 @@ impl Replay {
             &e.tuning,
             e.smoother_lag_samples,
             clock_spec,
+            self.config.no_gyro && e.solver != SolverChoice::ClosedForm,
         )?;
         let chains = Chains::try_new(
             rate_stage,
@@ -668,6 +728,7 @@ impl Replay {
             self.stats.samples_with_ages += u64::from(ages.is_some());
             let gyro = self.fusion.as_ref().map(|f| f.information(&s)).transpose()?;
             r.chains.push(s.time_s, s.stamp_ns, &s.readings_mps2, ages.as_deref(), gyro.as_ref())?;
+            self.sign.note(&r.chains, s.time_s);
             r.pending.push_back((s, ages));
         }
     }

@@ -256,3 +256,35 @@ fn val_fused_through_clipped_gyros_beats_the_accelerometers_alone() {
     println!("rate RMSE against the truth: accelerometers {:.3} °/s, fused {:.3} °/s", rms[0], rms[1]);
     assert!(rms[1] < 0.95 * rms[0], "fused {} °/s, accelerometers alone {} °/s", rms[1], rms[0]);
 }
+
+/// `no_gyro` on a simulated array of IMUs: neither the gyros nor the truth
+/// anchor the sign, the sign test decides it within the first samples, the
+/// rate error against the truth is that of the gyro-anchored replay, and
+/// the decision is in the summary.
+#[test]
+fn val_no_gyro_decides_the_sign_from_the_accelerometers() {
+    let geometry = ArrayGeometry::cube_corner_triads(0.05).unwrap();
+    let run = |no_gyro: bool| {
+        let mut sim = Simulation::try_new(
+            tumbling(3.0),
+            geometry.clone(),
+            &ErrorSpec::realistic(),
+            &GyroErrorSpec::realistic(),
+            500.0,
+            4,
+        )
+        .unwrap();
+        let config = ReplayConfig { no_gyro, ..ReplayConfig::default() };
+        run_checked(Replay::new(&config, setup(&geometry, tumbling(3.0), None)).unwrap(), &mut sim)
+    };
+    let (anchored, free) = (run(false), run(true));
+    assert!(anchored.sign_decisions.is_empty());
+    let first = free.sign_decisions.first().expect("a decision");
+    let t0 = free.first_time_s.unwrap();
+    println!("no-gyro decisions {:?}", free.sign_decisions);
+    assert!(first.time_s - t0 < 0.05, "{first:?}");
+    assert!(free.degraded.sign_ambiguous < 50, "{} samples flagged", free.degraded.sign_ambiguous);
+    let rms = |s: &Summary| s.comparison.accel_vs_truth.unwrap().rate_dps.rmse;
+    println!("rate RMSE: anchored {:.4} °/s, no gyro {:.4} °/s", rms(&anchored), rms(&free));
+    assert!(rms(&free) < 1.05 * rms(&anchored), "{} against {}", rms(&free), rms(&anchored));
+}
