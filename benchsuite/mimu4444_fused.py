@@ -16,7 +16,10 @@ For each pair (calibrated on one experiment, replayed on the other) it runs
 and scores each run's estimate (timeseries.csv, `w*_accel`) against the
 unclipped gyro mean of the plain run (`w*_gyro`, absent where the real
 2000 deg/s gyros saturate), per band of that rate: the median and 90th
-percentile of |w - w_gyro| / |w_gyro|, and the sample count.
+percentile of |w - w_gyro| / |w_gyro|, and the sample count. Then, per
+static pose (summary.json `static_poses`; every run levelled from its first
+5 s, `--level 5`), the tilt error of the gyro chain and of each run's
+accelerometric (or fused) chain, deg.
 
     python3 benchsuite/mimu4444_fused.py      # MIMU4444_DIR (default ../shared/data/mimu4444)
 
@@ -24,6 +27,7 @@ Needs only python3; the calibration files come from benchsuite/mimu4444_eval.sh
 (run it first). Writes under benchsuite/out/mimu4444/fused/.
 """
 import csv
+import json
 import math
 import os
 import subprocess
@@ -65,6 +69,7 @@ def main():
     abins = str(ROOT / "target" / "release" / "abins")
     work = OUT / "fused"
     work.mkdir(parents=True, exist_ok=True)
+    poses = {}
     print("| calibrated on | evaluated on | estimator | band deg/s (unclipped gyro) | samples | median | p90 |")
     print("|---|---|---|---|---|---|---|")
     for cal, exp in [("exp2", "exp1"), ("exp1", "exp2")]:
@@ -75,8 +80,10 @@ def main():
         for name, flags in RUNS:
             report = work / f"{cal}_{exp}_{name.replace(', ', '_')}"
             subprocess.check_call([abins, "replay", "--quiet", str(DATA / f"{exp}.mcap"), "--calibration",
-                                   str(calib), "--report", str(report)] + flags, stdout=subprocess.DEVNULL)
+                                   str(calib), "--level", "5", "--report", str(report)] + flags,
+                                  stdout=subprocess.DEVNULL)
             runs[name] = series(report)
+            poses[(cal, exp, name)] = json.loads((report / "summary.json").read_text())["static_poses"]
         reference = {t: wg for t, (_, wg) in runs["accel-only"].items() if wg is not None}
         for name, _ in RUNS:
             for lo, hi in BANDS:
@@ -89,6 +96,15 @@ def main():
                     rel.append(math.sqrt(sum((a - b) ** 2 for a, b in zip(w, wg))) / n)
                 print(f"| {cal} | {exp} | {name} | {lo}-{hi} | {len(rel)} | {quantile(rel, 0.5):.4f} |"
                       f" {quantile(rel, 0.9):.4f} |")
+    print()
+    print("| calibrated on | evaluated on | pose | start s | gyro chain | " + " | ".join(n for n, _ in RUNS) + " |")
+    print("|---|---|---|---|---|" + "---|" * len(RUNS))
+    for cal, exp in [("exp2", "exp1"), ("exp1", "exp2")]:
+        base = poses[(cal, exp, "accel-only")]
+        t0 = base[0]["start_s"] if base else 0.0
+        for k, p in enumerate(base):
+            cells = [f"{poses[(cal, exp, n)][k]['accel_deg']:.2f}" for n, _ in RUNS]
+            print(f"| {cal} | {exp} | {k + 1} | {p['start_s'] - t0:.0f} | {p['gyro_deg']:.2f} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":

@@ -68,6 +68,12 @@ pub struct Args {
     /// log still score the result; summary.json lists the decisions.
     #[arg(long)]
     pub no_gyro: bool,
+    /// Level roll and pitch from the mean specific force of the first
+    /// SECONDS of the log (the array must be at rest then; arrays of IMUs);
+    /// flags --roll/--pitch win. Needed for the tilt scores at the static
+    /// poses to mean what they say when the start attitude is not known.
+    #[arg(long, value_name = "SECONDS")]
+    pub level: Option<f64>,
     /// Smooth the recursive estimator (fixed-lag RTS): for replay, where the
     /// whole log is there, each ω also uses the samples after it. The
     /// default with the recursive estimator; needs `--solver recursive`.
@@ -170,7 +176,23 @@ pub fn replay(a: &Args, quiet: bool) -> anyhow::Result<Summary> {
     let initial = if !a.init.given() && log.truth.is_some() {
         None
     } else {
-        let (initial, lab) = a.init.resolve_allowing_lab()?;
+        let (mut initial, lab) = a.init.resolve_allowing_lab()?;
+        if let Some(seconds) = a.level
+            && (initial.roll_deg.is_none() || initial.pitch_deg.is_none())
+        {
+            let f_b = abins_pipeline::mean_array_specific_force(&files, seconds)?;
+            let (roll, pitch) = abins_navigation::level(&f_b)
+                .map_err(|e| anyhow::anyhow!("{}: cannot level: {e}", a.input.display()))?;
+            initial.roll_deg.get_or_insert(roll.to_degrees());
+            initial.pitch_deg.get_or_insert(pitch.to_degrees());
+            if !quiet {
+                eprintln!(
+                    "levelled from the first {seconds} s: roll {:.4} deg, pitch {:.4} deg",
+                    roll.to_degrees(),
+                    pitch.to_degrees()
+                );
+            }
+        }
         if lab {
             if !quiet {
                 eprintln!(

@@ -75,6 +75,7 @@ pub mod replay;
 mod report;
 pub mod simulate;
 pub mod strapdown;
+mod tilt;
 
 pub use abins_angular_rate::{Direct, RateStage};
 pub use bands::{BandSummary, CRB_STRIDE, RATE_BANDS_DPS, RateBands};
@@ -88,11 +89,13 @@ pub use error::PipelineError;
 pub use fusion::{DEFAULT_GYRO_SCALE_SIGMA, DEFAULT_GYRO_SIGMA_RAD_S};
 pub use log::{Log, LogReader};
 pub use outputs::{
-    DEFAULT_DISPLAY_RATE_HZ, FrameConvention, McapSink, NavMcapWriter, OutputOptions, Outputs, ReplayFiles, replay_log,
+    DEFAULT_DISPLAY_RATE_HZ, FrameConvention, McapSink, NavMcapWriter, OutputOptions, Outputs, ReplayFiles,
+    mean_array_specific_force, replay_log,
 };
 pub use replay::{Replay, ReplaySetup, Sink, Solved, Summary};
 pub use report::ReportWriter;
 pub use simulate::{SimulationSpec, simulate_to};
+pub use tilt::PoseTilt;
 
 #[cfg(test)]
 mod tests;

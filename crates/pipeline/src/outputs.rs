@@ -525,6 +525,50 @@ impl ReplayFiles {
     }
 }
 
+/// Mean specific force of an array of IMUs over the first `seconds` of the
+/// log `files` names (calibrated with its calibration file, if any), m/s²,
+/// array axes: the mean over samples of the mean triad vector, what
+/// levelling at rest needs (`abins replay --level`).
+pub fn mean_array_specific_force(files: &ReplayFiles, seconds: f64) -> Result<Vector3<f64>, PipelineError> {
+    if !(seconds > 0.0 && seconds.is_finite()) {
+        return Err(PipelineError::Config(format!(
+            "levelling (--level) needs a positive number of seconds, got {seconds}"
+        )));
+    }
+    let Log { path, geometry, mut reader, .. } = files.open_log()?;
+    let g = geometry.geometry();
+    if g.triads().is_empty() {
+        return Err(PipelineError::Config(format!(
+            "{}: levelling (--level) averages the IMUs' triads, and the geometry has none",
+            path.display()
+        )));
+    }
+    let calibration = match &files.calibration {
+        Some(p) => Some(abins_calibration::load_calibration(p, g.triads().len())?),
+        None => None,
+    };
+    let mut s = abins_sensor_model::ArraySample::default();
+    let mut triads = vec![Vector3::zeros(); g.triads().len()];
+    let (mut sum, mut n, mut t0) = (Vector3::zeros(), 0usize, None);
+    use abins_sensor_model::SampleSource;
+    while reader.next_into(&mut s).map_err(PipelineError::from)? {
+        if s.time_s - *t0.get_or_insert(s.time_s) > seconds {
+            break;
+        }
+        if let Some(c) = &calibration {
+            c.correct_readings(g, &mut s.readings_mps2)
+                .map_err(PipelineError::sensor(|| "applying the calibration"))?;
+        }
+        g.triad_vectors(&s.readings_mps2, &mut triads).map_err(PipelineError::sensor(|| "levelling"))?;
+        sum += triads.iter().sum::<Vector3<f64>>() / triads.len() as f64;
+        n += 1;
+    }
+    if n == 0 {
+        return Err(PipelineError::Data(format!("{}: no samples to level from", path.display())));
+    }
+    Ok(sum / n as f64)
+}
+
 /// `abins replay` as a function: replay `log` (opened from `files`, see
 /// [`ReplayFiles::open_log`]) with the calibration `files` names through
 /// both chains into the outputs, and commit them with the summary.

@@ -6,6 +6,7 @@
 use crate::clock_stage::{Aged, ClockStage};
 use crate::config::{ClockTracking, DEFAULT_READING_SIGMA_MPS2, ReplayConfig};
 use crate::fusion::{GyroFusion, clip_gyros};
+use crate::tilt::{PoseTilt, TiltScore};
 use crate::{
     BandSummary, ChainErrors, Chains, DEFAULT_SMOOTH_LAG_SAMPLES, FIRST_SAMPLE_DT_S, PipelineError, RateBands,
     RecursiveTuning, SolverChoice, Step, build_rate_stage,
@@ -295,6 +296,10 @@ pub struct Summary {
     pub truth: Option<String>,
     /// Both chains against each other and against truth.
     pub comparison: Comparison,
+    /// Each chain's tilt error at every static pose the detector found
+    /// (arrays of IMUs): the attitude's up direction against the measured
+    /// specific force's.
+    pub static_poses: Vec<PoseTilt>,
     /// `--no-gyro`: each decision between the two signs of ω (the first,
     /// and each after |ω| came near zero), at the sample where it was
     /// made; samples before a decision are counted in
@@ -345,6 +350,8 @@ struct Stats {
     degraded: Degraded,
     bands: RateBands,
     ages: AgeErrors,
+    /// Tilt at the static poses (arrays of IMUs).
+    tilt: Option<TiltScore>,
 }
 
 /// Everything built at the first sample.
@@ -456,6 +463,7 @@ impl Replay {
             degraded: Degraded::default(),
             bands: RateBands::new(&solver_geometry, &estimator.reading_sigmas_mps2),
             ages: AgeErrors::default(),
+            tilt: TiltScore::new(&setup.geometry, setup.calibration.as_ref())?,
         };
         Ok(Replay {
             // Compared in integer nanoseconds: a 60.000000000 s gap is not
@@ -545,7 +553,7 @@ impl Replay {
         if !r.pending.is_empty() {
             return Err(PipelineError::Data(format!("{} samples were never solved (internal error)", r.pending.len())));
         }
-        let st = self.stats;
+        let mut st = self.stats;
         let has_gyro = st.accel_vs_gyro.attitude_deg.count > 0;
         let has_truth = self.setup.truth.is_some();
         Ok(Summary {
@@ -582,6 +590,7 @@ impl Replay {
                 accel_vs_truth: has_truth.then_some(st.accel_vs_truth),
                 gyro_vs_truth: (has_truth && has_gyro).then_some(st.gyro_vs_truth),
             },
+            static_poses: st.tilt.take().map(TiltScore::finish).unwrap_or_default(),
             sign_decisions: self.sign.decisions,
             warnings: self.warnings,
         })
@@ -761,6 +770,9 @@ impl Stats {
             let true_ages: Vec<f64> = timing.clocks.iter().map(|c| c.age_s(t)).collect();
             let periods: Vec<f64> = timing.clocks.iter().map(|c| 1.0 / c.rate_hz()).collect();
             self.ages.add(tracked, &true_ages, &periods);
+        }
+        if let Some(tilt) = &mut self.tilt {
+            tilt.add(&setup.geometry, s, &step.solution.f_o_b, &step.accel, step.gyro.as_ref())?;
         }
         if let Some(g) = &step.gyro {
             self.accel_vs_gyro.add(gyro_rate_b.map(|wg| (w - wg).norm()), &step.accel.difference(g));
