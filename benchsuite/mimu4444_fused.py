@@ -19,7 +19,10 @@ unclipped gyro mean of the plain run (`w*_gyro`, absent where the real
 percentile of |w - w_gyro| / |w_gyro|, and the sample count. Then, per
 static pose (summary.json `static_poses`; every run levelled from its first
 5 s, `--level 5`), the tilt error of the gyro chain and of each run's
-accelerometric (or fused) chain, deg.
+accelerometric (or fused) chain, deg. And below 1000 deg/s, how close each
+single IMU's gyro comes to the mean of all eight (both rotated into the
+array frame, each less its calibrated bias; exported with `abins export`),
+next to the fused rate's distance from the same mean.
 
     python3 benchsuite/mimu4444_fused.py      # MIMU4444_DIR (default ../shared/data/mimu4444)
 
@@ -29,6 +32,7 @@ Needs only python3; the calibration files come from benchsuite/mimu4444_eval.sh
 import csv
 import json
 import math
+import tomllib
 import os
 import subprocess
 import sys
@@ -56,6 +60,25 @@ def series(report):
     return out
 
 
+def single_gyros(abins, exp, calib, work):
+    """time -> list of the eight bias-corrected gyro rates, array axes, rad/s."""
+    geometry = tomllib.loads((ROOT / "fixtures" / "geometry" / "mimu4444.toml").read_text())
+    cal = tomllib.loads(calib.read_text())
+    out = {}
+    for k, imu in enumerate(geometry["imu"]):
+        path = work / f"{exp}_imu{k + 1}.csv"
+        subprocess.check_call([abins, "export", "--quiet", str(DATA / f"{exp}.mcap"), "--topic", imu["topic"],
+                               "-o", str(path)], stdout=subprocess.DEVNULL)
+        r = imu["array_from_sensor"]
+        b = cal["triads"][k].get("gyro_bias_rad_s", [0.0, 0.0, 0.0])
+        with open(path, newline="") as f:
+            for row in csv.DictReader(f):
+                w = [float(row[f"angular_velocity.{c}"]) - b[j] for j, c in enumerate("xyz")]
+                t = int(row["log_time_ns"])
+                out.setdefault(t, []).append([sum(r[i][j] * w[j] for j in range(3)) for i in range(3)])
+    return {t: v for t, v in out.items() if len(v) == 8}
+
+
 def quantile(v, q):
     v = sorted(v)
     return v[min(len(v) - 1, int(q * len(v)))] if v else float("nan")
@@ -70,6 +93,7 @@ def main():
     work = OUT / "fused"
     work.mkdir(parents=True, exist_ok=True)
     poses = {}
+    runs_by_pair = {}
     print("| calibrated on | evaluated on | estimator | band deg/s (unclipped gyro) | samples | median | p90 |")
     print("|---|---|---|---|---|---|---|")
     for cal, exp in [("exp2", "exp1"), ("exp1", "exp2")]:
@@ -84,6 +108,7 @@ def main():
                                   stdout=subprocess.DEVNULL)
             runs[name] = series(report)
             poses[(cal, exp, name)] = json.loads((report / "summary.json").read_text())["static_poses"]
+        runs_by_pair[(cal, exp)] = runs
         reference = {t: wg for t, (_, wg) in runs["accel-only"].items() if wg is not None}
         for name, _ in RUNS:
             for lo, hi in BANDS:
@@ -96,6 +121,30 @@ def main():
                     rel.append(math.sqrt(sum((a - b) ** 2 for a, b in zip(w, wg))) / n)
                 print(f"| {cal} | {exp} | {name} | {lo}-{hi} | {len(rel)} | {quantile(rel, 0.5):.4f} |"
                       f" {quantile(rel, 0.9):.4f} |")
+    print()
+    print("| calibrated on | evaluated on | below 1000 deg/s: distance from the 8-gyro mean | samples | median | p90 |")
+    print("|---|---|---|---|---|---|")
+    for cal, exp in [("exp2", "exp1"), ("exp1", "exp2")]:
+        gyros = single_gyros(abins, exp, OUT / f"calib_{cal}.toml", work)
+        # The report's times are seconds as text: match to 0.1 ms (samples are 16 ms apart).
+        fused = {round(float(t) * 1e4): v for t, v in runs_by_pair[(cal, exp)]["fused"].items()}
+        per_imu = [[] for _ in range(8)]
+        fused_rel = []
+        for t_ns, ws in gyros.items():
+            mean = [sum(w[i] for w in ws) / 8 for i in range(3)]
+            n = math.sqrt(sum(x * x for x in mean))
+            if not (math.radians(300) <= n < math.radians(1000)) or any(abs(x) >= 0.995 * math.radians(2000) for w in ws for x in w):
+                continue
+            for k, w in enumerate(ws):
+                per_imu[k].append(math.sqrt(sum((a - b) ** 2 for a, b in zip(w, mean))) / n)
+            key = round(t_ns / 1e5)
+            if key in fused:
+                fused_rel.append(math.sqrt(sum((a - b) ** 2 for a, b in zip(fused[key][0], mean))) / n)
+        best = min(range(8), key=lambda k: quantile(per_imu[k], 0.5))
+        print(f"| {cal} | {exp} | best single gyro (IMU {best + 1}) | {len(per_imu[best])} |"
+              f" {quantile(per_imu[best], 0.5):.4f} | {quantile(per_imu[best], 0.9):.4f} |")
+        print(f"| {cal} | {exp} | fused | {len(fused_rel)} | {quantile(fused_rel, 0.5):.4f} |"
+              f" {quantile(fused_rel, 0.9):.4f} |")
     print()
     print("| calibrated on | evaluated on | pose | start s | gyro chain | " + " | ".join(n for n, _ in RUNS) + " |")
     print("|---|---|---|---|---|" + "---|" * len(RUNS))
