@@ -101,6 +101,78 @@ impl ImuLog {
     }
 }
 
+/// Records per batch handed from the reading thread to the integrating one.
+const READ_AHEAD_BATCH: usize = 4096;
+
+/// An [`ImuLog`] read on its own thread, in batches: parsing the input and
+/// integrating and formatting the output each keep one core busy. Records
+/// and errors arrive in file order; dropped early, the thread stops at its
+/// next batch.
+struct ReadAhead {
+    batches: Option<std::sync::mpsc::Receiver<Result<Vec<(ImuRecord, i64)>, PipelineError>>>,
+    batch: std::vec::IntoIter<(ImuRecord, i64)>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl ReadAhead {
+    fn start(mut log: ImuLog) -> Result<Self, PipelineError> {
+        let (tx, rx) = std::sync::mpsc::sync_channel(4);
+        let thread = std::thread::Builder::new()
+            .name("imu-reader".into())
+            .spawn(move || {
+                loop {
+                    let mut batch = Vec::with_capacity(READ_AHEAD_BATCH);
+                    let failed = loop {
+                        if batch.len() == READ_AHEAD_BATCH {
+                            break None;
+                        }
+                        match log.next_record() {
+                            Ok(Some(r)) => batch.push(r),
+                            Ok(None) => break None,
+                            Err(e) => break Some(e),
+                        }
+                    };
+                    let last = batch.len() < READ_AHEAD_BATCH;
+                    if tx.send(Ok(batch)).is_err() {
+                        return;
+                    }
+                    if let Some(e) = failed {
+                        let _ = tx.send(Err(e));
+                        return;
+                    }
+                    if last {
+                        return;
+                    }
+                }
+            })
+            .map_err(|e| PipelineError::Data(format!("starting the IMU reading thread: {e}")))?;
+        Ok(ReadAhead { batches: Some(rx), batch: Vec::new().into_iter(), thread: Some(thread) })
+    }
+
+    /// The next record, `None` at the end of the log.
+    fn next_record(&mut self) -> Result<Option<(ImuRecord, i64)>, PipelineError> {
+        loop {
+            if let Some(r) = self.batch.next() {
+                return Ok(Some(r));
+            }
+            match self.batches.as_ref().map(|b| b.recv()) {
+                Some(Ok(Ok(batch))) if !batch.is_empty() => self.batch = batch.into_iter(),
+                Some(Ok(Err(e))) => return Err(e),
+                _ => return Ok(None),
+            }
+        }
+    }
+}
+
+impl Drop for ReadAhead {
+    fn drop(&mut self) {
+        drop(self.batches.take());
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
 /// `ns` in seconds as the nearest f64 to the exact decimal value: what a
 /// CSV with the same time printed to the nanosecond parses to, so an MCAP
 /// log and its CSV twin integrate to the same bits.
@@ -174,11 +246,12 @@ pub struct StrapdownRun {
 /// Integrate the whole log; returns the number of states written.
 pub fn strapdown_log(run: &StrapdownRun, mut progress: impl FnMut(u64)) -> Result<u64, PipelineError> {
     let name = run.input.display().to_string();
-    let mut log = ImuLog::open(&run.input, run.topic.as_deref())?;
+    let log = ImuLog::open(&run.input, run.topic.as_deref())?;
     let input = match log.form() {
         ImuForm::Rates => run.rates,
         ImuForm::Increments => run.increments,
     };
+    let mut log = ReadAhead::start(log)?;
     let Some(mut record) = log.next_record()? else {
         return Err(PipelineError::Data(format!("{name}: no data rows")));
     };
