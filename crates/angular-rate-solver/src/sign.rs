@@ -70,6 +70,11 @@ pub struct SignTest<H: Hypothesis> {
     rival: Option<H>,
     /// Σ evidence(rival) − Σ evidence(kept) since the test started.
     margin: f64,
+    /// The rival's evidence leads (`margin < 0`): its solutions come out
+    /// while the test is open. (A hysteresis on the lead, tried at 4, made
+    /// it worse on the face-diagonal six: there the margin stays within a
+    /// few units of zero and its sign is what carries the information.)
+    rival_leads: bool,
     started_at: u64,
     pushed: u64,
     decisions: Vec<SignDecision>,
@@ -86,6 +91,7 @@ impl<H: Hypothesis> SignTest<H> {
             kept: stage,
             rival: None,
             margin: 0.0,
+            rival_leads: false,
             started_at: 0,
             pushed: 0,
             decisions: Vec::new(),
@@ -116,6 +122,7 @@ impl<H: Hypothesis> SignTest<H> {
         }
         if let Some(rival) = &self.rival {
             self.margin += rival.last_evidence() - self.kept.last_evidence();
+            self.rival_leads = self.margin < 0.0;
             let agreed = match (self.kept.last_rate(), rival.last_rate()) {
                 (Some((a, p)), Some((b, _))) => {
                     let sigma = p.trace().sqrt();
@@ -137,6 +144,7 @@ impl<H: Hypothesis> SignTest<H> {
                     agreed,
                 });
                 self.margin = 0.0;
+                self.rival_leads = false;
                 if let Some(last) = self.open.back_mut() {
                     last.1 = Some(k);
                 }
@@ -177,8 +185,14 @@ impl<H: Hypothesis> RateStage for SignTest<H> {
     fn pop(&mut self) -> Option<RateSolution> {
         let mut s = self.kept.pop()?;
         if let Some(r) = &mut self.rival {
-            // Released in lockstep: the rival's own copy is not needed.
-            r.pop();
+            // Released in lockstep; while the test is open the hypothesis
+            // whose evidence leads gives the solution.
+            let theirs = r.pop();
+            if self.rival_leads
+                && let Some(t) = theirs
+            {
+                s = t;
+            }
         }
         let j = self.popped;
         while self.open.front().is_some_and(|(_, end)| end.is_some_and(|e| e < j)) {

@@ -88,14 +88,18 @@ fn val_no_gyro_sign_from_a_wrong_guess_on_8_triads() {
 
 /// The face-diagonal six observe ε, but with six readings per sample the
 /// filter's freely wandering w_O (default process noise) absorbs most of
-/// what tells the hypotheses apart: no decision in 20 s. With the specific
+/// what tells the hypotheses apart: in 20 s the evidence never reaches a
+/// decision, and its margin stays within a few units of zero; its sign,
+/// though, picks the right track most of the time, so the solutions (from
+/// the leading hypothesis) are right in about 97.8 % of the samples from
+/// either guess: short of the 99.9 % the triads reach. With the specific
 /// force's process noise lowered to 1 m/s²/√s the sign is decided at the
-/// second sample, right whether the guess was right or wrong (the tracking
-/// itself is then worse: this geometry needs its own tuning).
+/// second sample, right from either guess, but the tracking itself is then
+/// worse (86 %): this geometry needs its own tuning (left open).
 #[test]
 fn val_no_gyro_sign_on_the_face_diagonal_six() {
     let geometry = ArrayGeometry::six_face_diagonal(0.1).unwrap();
-    for (q_f, guess_sign) in [(1e3, -1.0), (1.0, -1.0), (1.0, 1.0)] {
+    for (q_f, guess_sign) in [(1e3, -1.0), (1e3, 1.0), (1.0, -1.0), (1.0, 1.0)] {
         let filter = Recursive::builder(&geometry)
             .reading_sigma(SIGMA)
             .specific_force_noise(q_f)
@@ -109,12 +113,13 @@ fn val_no_gyro_sign_on_the_face_diagonal_six() {
             "face-diagonal six, q_f {q_f}, guess sign {guess_sign}: {:.3} % right, first decision {first:?}",
             100.0 * sc.correct
         );
-        if q_f < 10.0 {
+        if q_f < 2.0 {
             let first = first.expect("a decision");
             assert_eq!(first.flipped, guess_sign < 0.0, "{first:?}");
             assert!(first.sample < 10, "{first:?}");
         } else {
             assert!(first.is_none(), "{first:?}");
+            assert!(sc.correct > 0.97, "{:.3} %", 100.0 * sc.correct);
         }
     }
 }
