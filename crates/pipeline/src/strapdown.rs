@@ -101,6 +101,9 @@ impl ImuLog {
     }
 }
 
+/// Records (and their stamps, ns) handed over at once.
+type Batch = Vec<(ImuRecord, i64)>;
+
 /// Records per batch handed from the reading thread to the integrating one.
 const READ_AHEAD_BATCH: usize = 4096;
 
@@ -109,7 +112,7 @@ const READ_AHEAD_BATCH: usize = 4096;
 /// and errors arrive in file order; dropped early, the thread stops at its
 /// next batch.
 struct ReadAhead {
-    batches: Option<std::sync::mpsc::Receiver<Result<Vec<(ImuRecord, i64)>, PipelineError>>>,
+    batches: Option<std::sync::mpsc::Receiver<Result<Batch, PipelineError>>>,
     batch: std::vec::IntoIter<(ImuRecord, i64)>,
     thread: Option<std::thread::JoinHandle<()>>,
 }
