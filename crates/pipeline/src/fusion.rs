@@ -32,8 +32,6 @@ pub(crate) struct GyroFusion {
     saturated_at_rad_s: Option<f64>,
     /// Per triad: its axes in the array frame and its gyro bias.
     triads: Vec<(Matrix3<f64>, Vector3<f64>)>,
-    /// The calibrated mean gyro bias in array axes (for a reference gyro).
-    reference_bias_b: Vector3<f64>,
     /// The calibration's accelerometer delay behind the gyros, s.
     delay_s: f64,
 }
@@ -64,13 +62,14 @@ impl GyroFusion {
             scale_sigma: config.gyro_scale_sigma.unwrap_or(DEFAULT_GYRO_SCALE_SIGMA),
             saturated_at_rad_s: config.gyro_range_rad_s.or(range_rad_s).map(|r| GYRO_SATURATION_FRACTION * r),
             triads,
-            reference_bias_b: calibration.map_or(Vector3::zeros(), |c| c.mean_gyro_bias_b(geometry)),
             delay_s: calibration.and_then(|c| c.accel_delay_s).unwrap_or(0.0),
         }
     }
 
-    /// The gyro information of sample `s` (raw readings: the bias is taken
-    /// off here, saturation judged on what the gyro output).
+    /// The gyro information of sample `s`: the IMUs' own gyros (raw: each
+    /// triad's bias is taken off here, saturation judged on what the gyro
+    /// output), else the reference gyro (which the replay has already
+    /// corrected by the calibration's mean bias).
     pub(crate) fn information(&self, s: &ArraySample) -> Result<GyroInformation, PipelineError> {
         let mut info = GyroInformation { delay_s: self.delay_s, ..GyroInformation::new() };
         let mut add = |axis: Vector3<f64>, raw: f64, bias: f64| {
@@ -90,7 +89,7 @@ impl GyroFusion {
             }
         } else if let Some(w) = s.gyro_b_rad_s {
             for (j, axis) in [Vector3::x(), Vector3::y(), Vector3::z()].into_iter().enumerate() {
-                add(axis, w[j], self.reference_bias_b[j]).map_err(e)?;
+                add(axis, w[j], 0.0).map_err(e)?;
             }
         }
         Ok(info)
