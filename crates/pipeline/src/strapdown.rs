@@ -192,8 +192,9 @@ fn seconds_of(ns: i64) -> f64 {
 
 /// Where the solution goes: CSV (pyins's columns) or MCAP, by extension.
 pub enum NavOutput {
-    /// time,lat,lon,alt,VN,VE,VD,roll,pitch,heading (degrees at this edge).
-    Csv(NavCsvWriter),
+    /// time,lat,lon,alt,VN,VE,VD,roll,pitch,heading (degrees at this edge),
+    /// formatted and written on its own thread.
+    Csv(WriteBehind),
     /// The gyro chain's topics of a replay, and `/tf`.
     Mcap(Box<NavMcapWriter>),
 }
@@ -204,13 +205,13 @@ impl NavOutput {
         Ok(if is_mcap(path) {
             NavOutput::Mcap(Box::new(NavMcapWriter::create(path, "gyro", options)?))
         } else {
-            NavOutput::Csv(NavCsvWriter::create(path)?)
+            NavOutput::Csv(WriteBehind::start(NavCsvWriter::create(path)?)?)
         })
     }
 
     fn write(&mut self, stamp_ns: i64, s: &NavState, omega_b: Vector3<f64>) -> Result<(), PipelineError> {
         match self {
-            NavOutput::Csv(w) => Ok(w.write(s)?),
+            NavOutput::Csv(w) => w.write(s),
             NavOutput::Mcap(w) => w.write(stamp_ns, s, omega_b),
         }
     }
@@ -218,8 +219,80 @@ impl NavOutput {
     /// Complete and commit the output.
     pub fn finish(self) -> Result<(), PipelineError> {
         match self {
-            NavOutput::Csv(w) => Ok(w.finish()?),
+            NavOutput::Csv(w) => w.finish(),
             NavOutput::Mcap(w) => w.finish(),
+        }
+    }
+}
+
+/// A [`NavCsvWriter`] on its own thread: states go over in batches, so
+/// formatting the floats (the larger part of writing) runs beside the
+/// integration. An error of the writer comes back at the next batch or at
+/// [`WriteBehind::finish`]; dropped unfinished, the file is not committed.
+pub struct WriteBehind {
+    batch: Vec<NavState>,
+    batches: Option<std::sync::mpsc::SyncSender<Vec<NavState>>>,
+    thread: Option<std::thread::JoinHandle<Result<NavCsvWriter, abins_replay::ReplayError>>>,
+}
+
+impl WriteBehind {
+    fn start(mut writer: NavCsvWriter) -> Result<Self, PipelineError> {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<NavState>>(4);
+        let thread = std::thread::Builder::new()
+            .name("nav-writer".into())
+            .spawn(move || {
+                for batch in rx {
+                    for s in &batch {
+                        writer.write(s)?;
+                    }
+                }
+                Ok(writer)
+            })
+            .map_err(|e| PipelineError::Data(format!("starting the navigation writer thread: {e}")))?;
+        Ok(WriteBehind { batch: Vec::with_capacity(READ_AHEAD_BATCH), batches: Some(tx), thread: Some(thread) })
+    }
+
+    fn write(&mut self, s: &NavState) -> Result<(), PipelineError> {
+        self.batch.push(*s);
+        if self.batch.len() < READ_AHEAD_BATCH {
+            return Ok(());
+        }
+        let full = std::mem::replace(&mut self.batch, Vec::with_capacity(READ_AHEAD_BATCH));
+        let sent = self.batches.as_ref().is_some_and(|b| b.send(full).is_ok());
+        if sent { Ok(()) } else { self.stopped_early() }
+    }
+
+    /// The writer thread took no more: its error says why.
+    fn stopped_early(&mut self) -> Result<(), PipelineError> {
+        self.join()?;
+        Err(PipelineError::Data("the navigation writer stopped early".into()))
+    }
+
+    fn join(&mut self) -> Result<NavCsvWriter, PipelineError> {
+        drop(self.batches.take());
+        let thread = self.thread.take().ok_or_else(|| PipelineError::Data("the navigation writer is gone".into()))?;
+        match thread.join() {
+            Ok(r) => Ok(r?),
+            Err(_) => Err(PipelineError::Data("the navigation writer thread panicked".into())),
+        }
+    }
+
+    fn finish(mut self) -> Result<(), PipelineError> {
+        let last = std::mem::take(&mut self.batch);
+        if !last.is_empty() && !self.batches.as_ref().is_some_and(|b| b.send(last).is_ok()) {
+            return self.stopped_early();
+        }
+        Ok(self.join()?.finish()?)
+    }
+}
+
+impl Drop for WriteBehind {
+    fn drop(&mut self) {
+        // Unfinished: the writer ends with the channel and its file, never
+        // committed, removes itself.
+        drop(self.batches.take());
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
         }
     }
 }
