@@ -279,7 +279,7 @@ impl WriteBehind {
 
     fn finish(mut self) -> Result<(), PipelineError> {
         let last = std::mem::take(&mut self.batch);
-        if !last.is_empty() && !self.batches.as_ref().is_some_and(|b| b.send(last).is_ok()) {
+        if !last.is_empty() && self.batches.as_ref().is_none_or(|b| b.send(last).is_err()) {
             return self.stopped_early();
         }
         Ok(self.join()?.finish()?)
