@@ -228,7 +228,7 @@ impl NavOutput {
 /// A [`NavCsvWriter`] on its own thread: states go over in batches, so
 /// formatting the floats (the larger part of writing) runs beside the
 /// integration. An error of the writer comes back at the next batch or at
-/// [`WriteBehind::finish`]; dropped unfinished, the file is not committed.
+/// its `finish`; dropped unfinished, the file is not committed.
 pub struct WriteBehind {
     batch: Vec<NavState>,
     batches: Option<std::sync::mpsc::SyncSender<Vec<NavState>>>,
