@@ -43,8 +43,11 @@ mod op {
     pub const DATA_END: u8 = 0x0F;
 }
 
-/// Uncompressed bytes after which a chunk is closed.
-const CHUNK_BYTES: usize = 1 << 20;
+/// Uncompressed bytes after which a chunk is closed. 4 MiB: replay with
+/// `-o` of 200 000 samples took 1.47 s (median of 4) against 1.82 s with
+/// 1 MiB chunks (a frame's set-up per call) and no less with 8 MiB; the
+/// files differ by 0.2 %.
+const CHUNK_BYTES: usize = 1 << 22;
 
 /// Chunks in flight between the caller and the writer thread (bounds the
 /// memory when the disk or the compressor is slower than the chain).
@@ -531,7 +534,7 @@ mod tests {
         // A channel that never gets a message: in the summary, in no index.
         out.channel::<Vector3Stamped>("/c").unwrap();
         out.metadata("note", BTreeMap::from([("k".to_owned(), "v".to_owned())])).unwrap();
-        let n = 40_000u64;
+        let n = 120_000u64;
         let header = |t: u64| Header { stamp: Time::from_nanos(t as i64).unwrap(), frame_id: "f".into() };
         for i in 0..n {
             let t = 1_000 + 10 * i;

@@ -50,7 +50,7 @@ pub(crate) fn error_chain(e: &dyn std::error::Error) -> String {
 /// temporary file is removed.
 ///
 /// Messages are serialized on the caller's thread into an uncompressed
-/// chunk; full chunks go to a writer thread that compresses them (zstd
+/// chunk (4 MiB); full chunks go to a writer thread that compresses them (zstd
 /// level [`ZSTD_LEVEL`]) and writes them with their message indexes, so
 /// a replay keeps one core for its chain and one for its output
 /// (`src/mcap_chunks.rs` has the record layout).
@@ -90,7 +90,7 @@ fn channel_metadata() -> BTreeMap<String, String> {
 }
 
 impl McapOut {
-    /// Start writing `path` (profile `ros2`, zstd level [`ZSTD_LEVEL`] chunks of about 1 MiB).
+    /// Start writing `path` (profile `ros2`, zstd level [`ZSTD_LEVEL`] chunks of about 4 MiB).
     pub fn create(path: &Path) -> Result<Self, ReplayError> {
         let file = AtomicFile::create(path)?;
         let library = concat!("abins-replay/", env!("CARGO_PKG_VERSION"));
