@@ -169,6 +169,58 @@ struct Buffered {
     time_s: f64,
     f: Vec<Vector3<f64>>,
     omega: Option<Vec<Vector3<f64>>>,
+    /// Some triad's gyro (less its bias) is above the rate threshold.
+    moving: bool,
+}
+
+/// Running sums over the detector's window, so that judging a window costs
+/// the same whatever its length (at 1 kHz a window holds 1000 samples and
+/// is judged at every sample: summing it afresh made the detector the
+/// whole cost of a replay of an array of IMUs). Per triad the specific
+/// force is shifted by a reference (the window's first sample after a
+/// reset) to keep the variance free of cancellation.
+#[derive(Debug, Clone, Default)]
+struct WindowSums {
+    reference: Vec<Vector3<f64>>,
+    sum: Vec<Vector3<f64>>,
+    sum_sq: Vec<Vector3<f64>>,
+    /// Samples in the window with `moving` set.
+    moving: usize,
+}
+
+impl WindowSums {
+    fn clear(&mut self) {
+        self.reference.clear();
+        self.sum.clear();
+        self.sum_sq.clear();
+        self.moving = 0;
+    }
+
+    /// Add (`sign` = 1) or take out (−1) one sample.
+    fn update(&mut self, s: &Buffered, sign: f64) {
+        if self.reference.is_empty() {
+            self.reference = s.f.clone();
+            self.sum = vec![Vector3::zeros(); s.f.len()];
+            self.sum_sq = vec![Vector3::zeros(); s.f.len()];
+        }
+        for (t, f) in s.f.iter().enumerate() {
+            let d = f - self.reference[t];
+            self.sum[t] += sign * d;
+            self.sum_sq[t] += sign * d.component_mul(&d);
+        }
+        if s.moving {
+            if sign > 0.0 {
+                self.moving += 1;
+            } else {
+                self.moving -= 1;
+            }
+        }
+    }
+
+    /// Per triad and axis, `Σ (f − mean)²` over the `n` samples.
+    fn squared_deviations(&self, t: usize, n: f64) -> Vector3<f64> {
+        self.sum_sq[t] - self.sum[t].component_mul(&self.sum[t]) / n
+    }
 }
 
 /// Running sums of one candidate pose, shifted by its first sample to keep
@@ -272,6 +324,8 @@ pub struct StaticPoseDetector {
     triads: usize,
     gyro_bias_rad_s: Vec<Vector3<f64>>,
     window: VecDeque<Buffered>,
+    /// Running sums over `window`.
+    sums: WindowSums,
     next_index: u64,
     last_time_s: Option<f64>,
     candidate: Option<PoseAccumulator>,
@@ -291,6 +345,7 @@ impl StaticPoseDetector {
             triads,
             gyro_bias_rad_s: vec![Vector3::zeros(); triads],
             window: VecDeque::new(),
+            sums: WindowSums::default(),
             next_index: 0,
             last_time_s: None,
             candidate: None,
@@ -360,19 +415,29 @@ impl StaticPoseDetector {
             if time_s - last > self.config.max_gap_s {
                 closed = self.close_candidate();
                 self.window.clear();
+                self.sums.clear();
             }
         }
         self.last_time_s = Some(time_s);
-        self.window.push_back(Buffered {
+        let threshold_sq = self.config.gyro_threshold_rad_s * self.config.gyro_threshold_rad_s;
+        let moving = omega_sensor_rad_s.is_some_and(|omega| {
+            omega.iter().zip(&self.gyro_bias_rad_s).any(|(o, b)| (o - b).norm_squared() > threshold_sq)
+        });
+        let sample = Buffered {
             index: self.next_index,
             time_s,
             f: f_sensor_mps2.to_vec(),
             omega: omega_sensor_rad_s.map(|o| o.to_vec()),
-        });
+            moving,
+        };
+        self.sums.update(&sample, 1.0);
+        self.window.push_back(sample);
         self.next_index += 1;
         // Keep the shortest run of recent samples that spans `window_s`.
         while self.window.len() >= 2 && time_s - self.window[1].time_s >= self.config.window_s {
-            self.window.pop_front();
+            if let Some(old) = self.window.pop_front() {
+                self.sums.update(&old, -1.0);
+            }
         }
         let window_full = self.window.front().is_some_and(|s| time_s - s.time_s >= self.config.window_s);
         let window_start = self.window.front().map_or(0, |s| s.index);
@@ -423,6 +488,7 @@ impl StaticPoseDetector {
     pub fn finish(&mut self) -> Option<StaticPose> {
         let pose = self.close_candidate();
         self.window.clear();
+        self.sums.clear();
         self.last_time_s = None;
         pose
     }
@@ -435,25 +501,8 @@ impl StaticPoseDetector {
 
     fn window_is_static(&self) -> bool {
         let n = self.window.len() as f64;
-        let threshold_sq = self.config.gyro_threshold_rad_s * self.config.gyro_threshold_rad_s;
         let var_limit = self.config.accel_std_threshold_mps2 * self.config.accel_std_threshold_mps2 * (n - 1.0);
-        for t in 0..self.triads {
-            let mean = self.window.iter().map(|s| s.f[t]).sum::<Vector3<f64>>() / n;
-            let ss = self.window.iter().map(|s| (s.f[t] - mean).map(|d| d * d)).sum::<Vector3<f64>>();
-            if ss.max() > var_limit {
-                return false;
-            }
-            let bias = &self.gyro_bias_rad_s[t];
-            let moving = self
-                .window
-                .iter()
-                .filter_map(|s| s.omega.as_ref())
-                .any(|o| (o[t] - bias).norm_squared() > threshold_sq);
-            if moving {
-                return false;
-            }
-        }
-        true
+        self.sums.moving == 0 && (0..self.triads).all(|t| self.sums.squared_deviations(t, n).max() <= var_limit)
     }
 }
 
