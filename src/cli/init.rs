@@ -70,6 +70,35 @@ pub struct Initial {
     pub v_n: Vector3<f64>,
 }
 
+impl Initial {
+    /// `--level SECONDS`: roll and pitch not given are levelled from the mean
+    /// specific force `mean_f_b` (body axes, m/s²) of the first `seconds`
+    /// of `input`, said once unless `quiet`.
+    pub fn level(
+        &mut self,
+        seconds: Option<f64>,
+        input: &std::path::Path,
+        quiet: bool,
+        mean_f_b: impl FnOnce(f64) -> Result<Vector3<f64>, abins_pipeline::PipelineError>,
+    ) -> anyhow::Result<()> {
+        let Some(seconds) = seconds.filter(|_| self.roll_deg.is_none() || self.pitch_deg.is_none()) else {
+            return Ok(());
+        };
+        let (roll, pitch) = abins_navigation::level(&mean_f_b(seconds)?)
+            .with_context(|| format!("{}: cannot level", input.display()))?;
+        self.roll_deg.get_or_insert(roll.to_degrees());
+        self.pitch_deg.get_or_insert(pitch.to_degrees());
+        if !quiet {
+            eprintln!(
+                "levelled from the first {seconds} s: roll {:.4} deg, pitch {:.4} deg",
+                roll.to_degrees(),
+                pitch.to_degrees()
+            );
+        }
+        Ok(())
+    }
+}
+
 impl InitArgs {
     /// Whether any initial-state flag or file is given.
     pub fn given(&self) -> bool {

@@ -177,22 +177,7 @@ pub fn replay(a: &Args, quiet: bool) -> anyhow::Result<Summary> {
         None
     } else {
         let (mut initial, lab) = a.init.resolve_allowing_lab()?;
-        if let Some(seconds) = a.level
-            && (initial.roll_deg.is_none() || initial.pitch_deg.is_none())
-        {
-            let f_b = abins_pipeline::mean_array_specific_force(&files, seconds)?;
-            let (roll, pitch) = abins_navigation::level(&f_b)
-                .map_err(|e| anyhow::anyhow!("{}: cannot level: {e}", a.input.display()))?;
-            initial.roll_deg.get_or_insert(roll.to_degrees());
-            initial.pitch_deg.get_or_insert(pitch.to_degrees());
-            if !quiet {
-                eprintln!(
-                    "levelled from the first {seconds} s: roll {:.4} deg, pitch {:.4} deg",
-                    roll.to_degrees(),
-                    pitch.to_degrees()
-                );
-            }
-        }
+        initial.level(a.level, &a.input, quiet, |s| abins_pipeline::mean_array_specific_force(&files, s))?;
         if lab {
             if !quiet {
                 eprintln!(

@@ -4,9 +4,8 @@
 use super::args::{EarthArgs, FrameArg, RateArg};
 use super::init::InitArgs;
 use abins_attitude::IncrementAlgorithm;
-use abins_navigation::{ImuInput, level};
+use abins_navigation::ImuInput;
 use abins_pipeline::strapdown::{StrapdownRun, mean_specific_force, strapdown_log};
-use anyhow::Context;
 use clap::ValueEnum;
 use std::path::{Path, PathBuf};
 
@@ -81,21 +80,7 @@ pub fn run(a: Args, quiet: bool) -> anyhow::Result<()> {
         [Some(&a.input), a.init.init.as_ref()].into_iter().flatten().map(PathBuf::as_path).collect();
     abins_replay::refuse_clobbering(&inputs, &[&a.out], &[])?;
     let mut initial = a.init.resolve()?;
-    if let Some(seconds) = a.level
-        && (initial.roll_deg.is_none() || initial.pitch_deg.is_none())
-    {
-        let f_b = mean_specific_force(&a.input, a.topic.as_deref(), seconds)?;
-        let (roll, pitch) = level(&f_b).with_context(|| format!("{}: cannot level", a.input.display()))?;
-        initial.roll_deg.get_or_insert(roll.to_degrees());
-        initial.pitch_deg.get_or_insert(pitch.to_degrees());
-        if !quiet {
-            eprintln!(
-                "levelled from the first {seconds} s: roll {:.4} deg, pitch {:.4} deg",
-                roll.to_degrees(),
-                pitch.to_degrees()
-            );
-        }
-    }
+    initial.level(a.level, &a.input, quiet, |s| mean_specific_force(&a.input, a.topic.as_deref(), s))?;
     let run = StrapdownRun {
         input: a.input.clone(),
         topic: a.topic.clone(),
