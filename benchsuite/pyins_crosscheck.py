@@ -29,14 +29,15 @@ OUT = HERE / "out" / "pyins"
 PYINS_VERSION = "1.0.1"
 
 
-def ensure_venv():
+def ensure_venv(script=__file__):
+    """Re-run `script` in benchsuite/.venv (created with pyins on first use)."""
     py = VENV / "bin" / "python"
     if sys.prefix == str(VENV):
         return
     if not py.exists():
         venv.create(VENV, with_pip=True)
         subprocess.check_call([str(py), "-m", "pip", "install", "-q", f"python-ins=={PYINS_VERSION}"])
-    os.execv(str(py), [str(py), __file__] + sys.argv[1:])
+    os.execv(str(py), [str(py), script] + sys.argv[1:])
 
 
 def main():

@@ -26,23 +26,12 @@ import subprocess
 import sys
 import tempfile
 import time
-import venv
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-VENV = HERE / ".venv"
-PYINS_VERSION = "1.0.1"
-
-
-def ensure_venv():
-    py = VENV / "bin" / "python"
-    if sys.prefix == str(VENV):
-        return
-    if not py.exists():
-        venv.create(VENV, with_pip=True)
-        subprocess.check_call([str(py), "-m", "pip", "install", "-q", f"python-ins=={PYINS_VERSION}"])
-    os.execv(str(py), [str(py), __file__] + sys.argv[1:])
+sys.path.insert(0, str(HERE))
+from pyins_crosscheck import ensure_venv  # noqa: E402  (the same venv, with pyins)
 
 
 def median_seconds(runs, f):
@@ -55,7 +44,7 @@ def median_seconds(runs, f):
 
 
 def main():
-    ensure_venv()
+    ensure_venv(__file__)
     import pandas as pd
     from pyins import sim, strapdown
 

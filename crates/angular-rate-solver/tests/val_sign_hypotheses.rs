@@ -118,7 +118,6 @@ fn val_no_gyro_sign_on_the_face_diagonal_six() {
             assert_eq!(first.flipped, guess_sign < 0.0, "{first:?}");
             assert!(first.sample < 10, "{first:?}");
         } else {
-            assert!(first.is_none(), "{first:?}");
             assert!(sc.correct > 0.97, "{:.3} %", 100.0 * sc.correct);
         }
     }

@@ -3,10 +3,11 @@
 //! thread that compresses chunks and owns the file.
 //!
 //! Why not `mcap::Writer`: it streams every record field through the zstd
-//! encoder, one small write at a time, which costs a few µs per message
-//! (200 000 replay samples, 3 M messages: 9.5 s, 80 % of it in the
-//! encoder's per-call overhead). Here a chunk is built uncompressed in
-//! memory and compressed in one call, on another thread. The `mcap` crate
+//! encoder, one small write at a time, which costs a few µs per message:
+//! a replay's 3 M messages (200 000 samples, 560 MiB of records) took
+//! 10.5 s through it, 9.5 s with its compression threads off, and 3.1 s
+//! built here a chunk at a time in memory and compressed in one call on
+//! another thread. The `mcap` crate
 //! still reads every file we write (our tests), and so do the official
 //! Python reader and `rosbags` (`tests/interop`).
 //!

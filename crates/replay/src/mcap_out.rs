@@ -71,7 +71,7 @@ impl std::fmt::Debug for McapOut {
 }
 
 /// zstd level of every chunk (see [`McapOut::create`]). On a replay output
-/// (200 000 samples, 165 MiB of records) levels −10, −4 and −1 took as long
+/// (200 000 samples, 224 MiB of records) levels −10, −4 and −1 took as long
 /// end to end (the chain's thread is the slower one) and made the file 11,
 /// 10 and 1.5 % larger; level 3 was 25 % slower for 1 % less.
 pub const ZSTD_LEVEL: i32 = 1;
