@@ -28,6 +28,12 @@ next to the fused rate's distance from the same mean.
 
 Needs only python3; the calibration files come from benchsuite/mimu4444_eval.sh
 (run it first). Writes under benchsuite/out/mimu4444/fused/.
+
+Last, `--no-gyro` (issue 15, part 1): when the first sign decision came
+after the gyros first read 30 deg/s, how many decisions (and flips) there
+were, and in how many samples above 300 deg/s the accelerometric rate
+points against the gyros' (a negative dot product), with and without the
+gyro anchoring the sign at the first sample.
 """
 import csv
 import json
@@ -44,6 +50,8 @@ OUT = ROOT / "benchsuite" / "out" / "mimu4444"
 BANDS = [(300, 1000), (1000, 1500), (1500, 2000)]
 RUNS = [("accel-only", []), ("fused", ["--solver", "fused"]),
         ("fused, 1000", ["--solver", "fused", "--gyro-range", "1000"])]
+# Not a column of the tilt table: --no-gyro has its own section.
+NO_GYRO = ("no-gyro", ["--no-gyro"])
 
 
 def series(report):
@@ -93,6 +101,7 @@ def main():
     work = OUT / "fused"
     work.mkdir(parents=True, exist_ok=True)
     poses = {}
+    decisions = {}
     runs_by_pair = {}
     print("| calibrated on | evaluated on | estimator | band deg/s (unclipped gyro) | samples | median | p90 |")
     print("|---|---|---|---|---|---|---|")
@@ -101,13 +110,16 @@ def main():
         if not calib.exists():
             sys.exit(f"{calib} missing: run benchsuite/mimu4444_eval.sh first")
         runs = {}
-        for name, flags in RUNS:
+        for name, flags in RUNS + [NO_GYRO]:
             report = work / f"{cal}_{exp}_{name.replace(', ', '_')}"
             subprocess.check_call([abins, "replay", "--quiet", str(DATA / f"{exp}.mcap"), "--calibration",
                                    str(calib), "--level", "5", "--report", str(report)] + flags,
                                   stdout=subprocess.DEVNULL)
             runs[name] = series(report)
-            poses[(cal, exp, name)] = json.loads((report / "summary.json").read_text())["static_poses"]
+            summary = json.loads((report / "summary.json").read_text())
+            poses[(cal, exp, name)] = summary["static_poses"]
+            if name == NO_GYRO[0]:
+                decisions[(cal, exp)] = summary["sign_decisions"]
         runs_by_pair[(cal, exp)] = runs
         reference = {t: wg for t, (_, wg) in runs["accel-only"].items() if wg is not None}
         for name, _ in RUNS:
@@ -154,6 +166,27 @@ def main():
         for k, p in enumerate(base):
             cells = [f"{poses[(cal, exp, n)][k]['accel_deg']:.2f}" for n, _ in RUNS]
             print(f"| {cal} | {exp} | {k + 1} | {p['start_s'] - t0:.0f} | {p['gyro_deg']:.2f} | " + " | ".join(cells) + " |")
+    print()
+    print("| calibrated on | evaluated on | first decision after 30 deg/s, s | decisions | flipped |"
+          " samples > 300 deg/s | against the gyro, no-gyro | against the gyro, anchored |")
+    print("|---|---|---|---|---|---|---|---|")
+    for cal, exp in [("exp2", "exp1"), ("exp1", "exp2")]:
+        runs = runs_by_pair[(cal, exp)]
+        moving = sorted(float(t) for t, (_, wg) in runs["accel-only"].items()
+                        if wg is not None and math.sqrt(sum(x * x for x in wg)) >= math.radians(30))
+        ds = decisions[(cal, exp)]
+        first = (ds[0]["time_s"] - moving[0]) if ds and moving else float("nan")
+        against = {name: 0 for name in ("no-gyro", "accel-only")}
+        fast = 0
+        for t, (_, wg) in runs["accel-only"].items():
+            if wg is None or math.sqrt(sum(x * x for x in wg)) < math.radians(300):
+                continue
+            fast += 1
+            for name in against:
+                w = runs[name][t][0]
+                against[name] += sum(a * b for a, b in zip(w, wg)) < 0
+        print(f"| {cal} | {exp} | {first:.3f} | {len(ds)} | {sum(d['flipped'] for d in ds)} | {fast} |"
+              f" {against['no-gyro']} | {against['accel-only']} |")
 
 
 if __name__ == "__main__":

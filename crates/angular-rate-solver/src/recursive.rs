@@ -1,7 +1,8 @@
 //! Recursive estimator: an (optionally iterated) extended Kalman filter on
 //! `x = (ω, ε, w_O)` (SPEC §8, last item).
 //!
-//! Prediction: `ω⁺ = ω + ε Δt`, `ε⁺ = ε`, `w_O⁺ = w_O`, with white process
+//! Prediction: `ω⁺ = ω + ε Δt`, `ε⁺ = ε`, `w_O⁺ = w_O − Δt ω × w_O` (the
+//! centre's specific force turning in the body frame), with white process
 //! noise of spectral densities `q_ω` on ω, `q_ε` (white angular jerk, so
 //! `ε` is a random walk and ω an integrated one) and `q_f` on `w_O` (large
 //! by default: the centre's specific force is re-estimated every sample).
@@ -39,7 +40,7 @@ use crate::least_squares::{LeastSquares, design_matrix};
 use crate::spd;
 use crate::{GyroInformation, Quality, QualityFlags, RateSolution, RateSolver, SolverError};
 use abins_sensor_model::ArrayGeometry;
-use nalgebra::{ArrayStorage, Matrix6x3, SMatrix, SVector, Vector3};
+use nalgebra::{ArrayStorage, Matrix3, Matrix6x3, SMatrix, SVector, Vector3};
 
 pub(crate) type Vector9 = SVector<f64, 9>;
 pub(crate) type Matrix9 = SMatrix<f64, 9, 9>;
@@ -289,9 +290,21 @@ impl Recursive {
         Ok((x, p))
     }
 
-    /// `F P Fᵀ + Q` for `F = [[I, Δt I, 0], [0, I, 0], [0, 0, I]]`.
+    /// `x⁺ = f(x)` and `F P Fᵀ + Q` for the linearised transition
+    /// `F = [[I, Δt I, 0], [0, I, 0], [Δt [w_O×], 0, I − Δt [ω×]]]`
+    /// (see [`specific_force_transition`]).
     #[inline(always)]
     fn predict(&self, x: &mut Vector9, p: &mut Matrix9, dt: f64) {
+        // The specific force's rows first, from the state before the step:
+        // F = F_ω F_f, F_f acting on the w_O rows, F_ω on the ω rows.
+        let (a, b) = specific_force_transition(x, dt);
+        let omega = x.fixed_rows::<3>(0).into_owned();
+        let f = x.fixed_rows::<3>(6).into_owned();
+        x.fixed_rows_mut::<3>(6).copy_from(&(f - dt * omega.cross(&f)));
+        let rows = a * p.fixed_rows::<3>(0) + b * p.fixed_rows::<3>(6);
+        p.fixed_rows_mut::<3>(6).copy_from(&rows);
+        let cols = p.fixed_columns::<3>(0) * a.transpose() + p.fixed_columns::<3>(6) * b.transpose();
+        p.fixed_columns_mut::<3>(6).copy_from(&cols);
         let eps = x.fixed_rows::<3>(3).into_owned();
         x.fixed_rows_mut::<3>(0).axpy(dt, &eps, 1.0);
         for c in 0..9 {
@@ -452,6 +465,25 @@ impl Recursive {
         let decrement = rhs.dot(&dx);
         Ok(GaussNewtonStep { x: xj + dx, chol: l, decrement })
     }
+}
+
+/// The specific force's rows of the transition over `dt` from state `x`:
+/// `w_O⁺ = w_O − Δt ω × w_O`, so `∂w_O⁺/∂ω = Δt [w_O×]` (returned first)
+/// and `∂w_O⁺/∂w_O = I − Δt [ω×]`.
+///
+/// In the body frame the centre's specific force turns against the body's
+/// rotation: `ḟ_b = −ω × f_b + C_bn ḟ_n` (gravity and a steady
+/// acceleration are fixed in the navigation frame and rotate in the body
+/// frame); `q_f` models the rest, `C_bn ḟ_n`. The reflected track `−ω`
+/// turns the observed specific force the wrong way, which is what tells the
+/// two sign hypotheses apart on any geometry (SPEC §8; [`crate::sign`]).
+#[inline(always)]
+pub(crate) fn specific_force_transition(x: &Vector9, dt: f64) -> (Matrix3<f64>, Matrix3<f64>) {
+    let (wx, wy, wz) = (x[0], x[1], x[2]);
+    let (fx, fy, fz) = (x[6], x[7], x[8]);
+    let a = Matrix3::new(0.0, -fz, fy, fz, 0.0, -fx, -fy, fx, 0.0) * dt;
+    let b = Matrix3::identity() - Matrix3::new(0.0, -wz, wy, wz, 0.0, -wx, -wy, wx, 0.0) * dt;
+    (a, b)
 }
 
 /// `x_lin(θ) = (w_O, ε, W_xx, W_yy, W_zz, W_xy, W_xz, W_yz)` of a state
@@ -655,6 +687,32 @@ mod tests {
             })
             .collect();
         ArrayGeometry::try_new(els).unwrap()
+    }
+
+    #[test]
+    fn specific_force_transition_is_the_jacobian_of_the_prediction() {
+        // w_O⁺ = w_O − Δt ω × w_O, differentiated numerically.
+        let x = Vector9::from([3.0, -2.0, 5.0, 0.1, 0.2, 0.3, 1.0, -4.0, -9.0]);
+        let dt = 1e-2;
+        let next = |x: &Vector9| {
+            let (w, f) = (x.fixed_rows::<3>(0).into_owned(), x.fixed_rows::<3>(6).into_owned());
+            f - dt * w.cross(&f)
+        };
+        let (a, b) = specific_force_transition(&x, dt);
+        for j in 0..3 {
+            for (block, offset) in [(&a, 0), (&b, 6)] {
+                let mut hi = x;
+                let mut lo = x;
+                hi[offset + j] += 1e-6;
+                lo[offset + j] -= 1e-6;
+                let column = (next(&hi) - next(&lo)) / 2e-6;
+                assert!(
+                    (column - block.column(j)).norm() < 1e-8,
+                    "column {j} at {offset}: {column} vs {}",
+                    block.column(j)
+                );
+            }
+        }
     }
 
     #[test]

@@ -3,7 +3,8 @@
 //!
 //! The filter's estimate at a sample uses that sample and the ones before
 //! it. The smoother also uses the `lag` samples after it, through the
-//! filter's own dynamic model (`ω⁺ = ω + ε Δt`, ε a random walk): the RTS
+//! filter's own dynamic model (`ω⁺ = ω + ε Δt`, ε a random walk, w_O
+//! turning with the body): the RTS
 //! backward recursion over the stored predictions and updates,
 //!
 //! ```text
@@ -27,7 +28,7 @@
 //! sample went in; [`FixedLagSmoother::finish`] releases the rest at the end
 //! of the data.
 
-use crate::recursive::{FilterStep, Matrix9, Vector9};
+use crate::recursive::{FilterStep, Matrix9, Vector9, specific_force_transition};
 use crate::{GyroInformation, RateSolution, RateSolver, Recursive, SolverError};
 use std::collections::VecDeque;
 
@@ -205,9 +206,13 @@ impl FixedLagSmoother {
 /// `next` and the prediction `cur → next`.
 #[inline(always)]
 fn backward_step(cur: &FilterStep, next: &FilterStep, xs_next: &Vector9, ps_next: &Matrix9) -> (Vector9, Matrix9) {
-    // P Fᵀ for F = [[I, Δt I, 0], [0, I, 0], [0, 0, I]]: column r of Fᵀ
-    // (row r of F) adds Δt × column r + 3 to column r, for r < 3.
+    // P Fᵀ for the filter's transition from `cur` (`Recursive::predict`):
+    // the specific force's columns from the state before the step, then
+    // column r < 3 of Fᵀ (row r of F) adds Δt × column r + 3 to column r.
+    let (a, b) = specific_force_transition(&cur.x, next.dt_s);
     let mut pft = cur.p;
+    let cols = cur.p.fixed_columns::<3>(0) * a.transpose() + cur.p.fixed_columns::<3>(6) * b.transpose();
+    pft.fixed_columns_mut::<3>(6).copy_from(&cols);
     for r in 0..3 {
         for i in 0..9 {
             pft[(i, r)] += next.dt_s * cur.p[(i, r + 3)];

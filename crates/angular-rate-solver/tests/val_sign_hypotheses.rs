@@ -87,38 +87,51 @@ fn val_no_gyro_sign_from_a_wrong_guess_on_8_triads() {
 }
 
 /// The face-diagonal six observe ε, but with six readings per sample the
-/// filter's freely wandering w_O (default process noise) absorbs most of
-/// what tells the hypotheses apart: in 20 s the evidence never reaches a
-/// decision, and its margin stays within a few units of zero; its sign,
-/// though, picks the right track most of the time, so the solutions (from
-/// the leading hypothesis) are right in about 97.8 % of the samples from
-/// either guess: short of the 99.9 % the triads reach. With the specific
-/// force's process noise lowered to 1 m/s²/√s the sign is decided at the
-/// second sample, right from either guess, but the tracking itself is then
-/// worse (86 %): this geometry needs its own tuning (left open).
+/// readings alone do not fix w_O and W: the filter's prediction carries the
+/// sign, through `ω⁺ = ω + ε Δt` and through the specific force turning
+/// against the body's rotation (`w_O⁺ = w_O − Δt ω × w_O`), which the
+/// reflected track gets backwards. With the default process noise on w_O
+/// (1e3 m/s²/√s, w_O re-estimated every sample) the evidence builds slowly:
+/// the leading hypothesis is right throughout but the margin stays below
+/// the decision threshold, and every solution stays flagged. With w_O
+/// held to its physical model (1 or 10 m/s²/√s) the test decides early and
+/// right from either guess.
 #[test]
 fn val_no_gyro_sign_on_the_face_diagonal_six() {
     let geometry = ArrayGeometry::six_face_diagonal(0.1).unwrap();
-    for (q_f, guess_sign) in [(1e3, -1.0), (1e3, 1.0), (1.0, -1.0), (1.0, 1.0)] {
-        let filter = Recursive::builder(&geometry)
-            .reading_sigma(SIGMA)
-            .specific_force_noise(q_f)
-            .with_initial_rate(-guess_sign * wrong_guess())
-            .build()
-            .unwrap();
-        let mut test = SignTest::new(Direct::new(Box::new(filter)));
+    // (q_f, sign of the initial guess, decided before sample, at most
+    // flagged); with q_f = 10 the sign is re-examined where |ω| passes near
+    // zero and stays open for a while there.
+    let cases = [
+        (None, -1.0, None, None),
+        (None, 1.0, None, None),
+        (Some(10.0), -1.0, Some(300), None),
+        (Some(10.0), 1.0, Some(300), None),
+        (Some(1.0), -1.0, Some(2), Some(2)),
+        (Some(1.0), 1.0, Some(2), Some(2)),
+    ];
+    for (q_f, guess_sign, decided_by, max_flagged) in cases {
+        let mut builder =
+            Recursive::builder(&geometry).reading_sigma(SIGMA).with_initial_rate(-guess_sign * wrong_guess());
+        if let Some(q) = q_f {
+            builder = builder.specific_force_noise(q);
+        }
+        let mut test = SignTest::new(Direct::new(Box::new(builder.build().unwrap())));
         let sc = score(&mut test, &geometry, 20.0);
-        let first = test.decisions().first().copied();
         println!(
-            "face-diagonal six, q_f {q_f}, guess sign {guess_sign}: {:.3} % right, first decision {first:?}",
-            100.0 * sc.correct
+            "face-diagonal six, q_f {q_f:?}, guess sign {guess_sign}: {:.3} % right, {} flagged, decisions {:?}",
+            100.0 * sc.correct,
+            sc.flagged,
+            test.decisions().iter().map(|d| (d.started_at_sample, d.sample, d.flipped, d.agreed)).collect::<Vec<_>>()
         );
-        if q_f < 2.0 {
-            let first = first.expect("a decision");
+        assert!(sc.correct >= 0.999, "q_f {q_f:?}: {:.3} %", 100.0 * sc.correct);
+        if let Some(by) = decided_by {
+            let first = test.decisions().first().copied().expect("a decision");
             assert_eq!(first.flipped, guess_sign < 0.0, "{first:?}");
-            assert!(first.sample < 10, "{first:?}");
-        } else {
-            assert!(sc.correct > 0.97, "{:.3} %", 100.0 * sc.correct);
+            assert!(first.sample < by, "{first:?}");
+        }
+        if let Some(m) = max_flagged {
+            assert!(sc.flagged <= m, "{} flagged", sc.flagged);
         }
     }
 }
