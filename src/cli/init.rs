@@ -1,7 +1,6 @@
 //! Initial navigation state from flags or a TOML file (degrees at this edge).
 
-use abins_attitude::quat_from_euler;
-use abins_navigation::NavState;
+pub use abins_pipeline::Initial;
 use anyhow::{Context, bail};
 use nalgebra::Vector3;
 use serde::Deserialize;
@@ -58,45 +57,29 @@ struct InitFile {
     vd_mps: Option<f64>,
 }
 
-/// Initial values before roll and pitch may come from levelling.
-#[derive(Debug, Clone, Copy)]
-pub struct Initial {
-    pub lat_deg: f64,
-    pub lon_deg: f64,
-    pub alt_m: f64,
-    pub roll_deg: Option<f64>,
-    pub pitch_deg: Option<f64>,
-    pub heading_deg: f64,
-    pub v_n: Vector3<f64>,
-}
-
-impl Initial {
-    /// `--level SECONDS`: roll and pitch not given are levelled from the mean
-    /// specific force `mean_f_b` (body axes, m/s²) of the first `seconds`
-    /// of `input`, said once unless `quiet`.
-    pub fn level(
-        &mut self,
-        seconds: Option<f64>,
-        input: &std::path::Path,
-        quiet: bool,
-        mean_f_b: impl FnOnce(f64) -> Result<Vector3<f64>, abins_pipeline::PipelineError>,
-    ) -> anyhow::Result<()> {
-        let Some(seconds) = seconds.filter(|_| self.roll_deg.is_none() || self.pitch_deg.is_none()) else {
-            return Ok(());
-        };
-        let (roll, pitch) = abins_navigation::level(&mean_f_b(seconds)?)
-            .with_context(|| format!("{}: cannot level", input.display()))?;
-        self.roll_deg.get_or_insert(roll.to_degrees());
-        self.pitch_deg.get_or_insert(pitch.to_degrees());
-        if !quiet {
-            eprintln!(
-                "levelled from the first {seconds} s: roll {:.4} deg, pitch {:.4} deg",
-                roll.to_degrees(),
-                pitch.to_degrees()
-            );
-        }
-        Ok(())
+/// `--level SECONDS`: roll and pitch not given are levelled from the mean
+/// specific force `mean_f_b` (body axes, m/s²) of the first `seconds` of
+/// `input`, said once unless `quiet`.
+pub fn level(
+    initial: &mut Initial,
+    seconds: Option<f64>,
+    input: &std::path::Path,
+    quiet: bool,
+    mean_f_b: impl FnOnce(f64) -> Result<Vector3<f64>, abins_pipeline::PipelineError>,
+) -> anyhow::Result<()> {
+    let Some(seconds) = seconds.filter(|_| initial.roll_deg.is_none() || initial.pitch_deg.is_none()) else {
+        return Ok(());
+    };
+    if let Some((roll, pitch)) = initial.level(&input.display().to_string(), &mean_f_b(seconds)?)?
+        && !quiet
+    {
+        eprintln!(
+            "levelled from the first {seconds} s: roll {:.4} deg, pitch {:.4} deg",
+            roll.to_degrees(),
+            pitch.to_degrees()
+        );
     }
+    Ok(())
 }
 
 impl InitArgs {
@@ -166,23 +149,5 @@ impl InitArgs {
             ),
         };
         Ok((initial, lab))
-    }
-}
-
-impl Initial {
-    /// The navigation state at `time_s`, roll and pitch defaulting to zero.
-    pub fn state(&self, time_s: f64) -> NavState {
-        NavState {
-            time_s,
-            lat_rad: self.lat_deg.to_radians(),
-            lon_rad: self.lon_deg.to_radians(),
-            alt_m: self.alt_m,
-            v_n: self.v_n,
-            q_nb: quat_from_euler(
-                self.roll_deg.unwrap_or(0.0).to_radians(),
-                self.pitch_deg.unwrap_or(0.0).to_radians(),
-                self.heading_deg.to_radians(),
-            ),
-        }
     }
 }

@@ -177,7 +177,9 @@ pub fn replay(a: &Args, quiet: bool) -> anyhow::Result<Summary> {
         None
     } else {
         let (mut initial, lab) = a.init.resolve_allowing_lab()?;
-        initial.level(a.level, &a.input, quiet, |s| abins_pipeline::mean_array_specific_force(&files, s))?;
+        super::init::level(&mut initial, a.level, &a.input, quiet, |s| {
+            abins_pipeline::mean_array_specific_force(&files, s)
+        })?;
         if lab {
             if !quiet {
                 eprintln!(

@@ -80,7 +80,9 @@ pub fn run(a: Args, quiet: bool) -> anyhow::Result<()> {
         [Some(&a.input), a.init.init.as_ref()].into_iter().flatten().map(PathBuf::as_path).collect();
     abins_replay::refuse_clobbering(&inputs, &[&a.out], &[])?;
     let mut initial = a.init.resolve()?;
-    initial.level(a.level, &a.input, quiet, |s| mean_specific_force(&a.input, a.topic.as_deref(), s))?;
+    super::init::level(&mut initial, a.level, &a.input, quiet, |s| {
+        mean_specific_force(&a.input, a.topic.as_deref(), s)
+    })?;
     let run = StrapdownRun {
         input: a.input.clone(),
         topic: a.topic.clone(),

@@ -15,7 +15,8 @@
 //!   for callers that drive the stages themselves; [`RateBands`] and
 //!   [`ChainErrors`]: the statistics.
 //! - [`simulate_to`] (simulated logs), [`demo`], [`bounds`],
-//!   [`strapdown`]: what the other commands compute.
+//!   [`strapdown`]: what the other commands compute; [`Initial`]: the
+//!   initial state in the units users give it.
 //!
 //! **In:** array samples (readings in geometry order, m/s²; stamps in s and
 //! exact integer ns; the gyro reference where the log has one). **Out:** per
@@ -69,6 +70,7 @@ pub mod config;
 pub mod demo;
 mod error;
 mod fusion;
+mod initial;
 mod log;
 mod outputs;
 pub mod replay;
@@ -87,13 +89,14 @@ pub use chains::{
 pub use config::{CalibrationConfig, ClockTracking, DEFAULT_MAX_GAP_S, DEFAULT_READING_SIGMA_MPS2, ReplayConfig};
 pub use error::PipelineError;
 pub use fusion::{DEFAULT_GYRO_SCALE_SIGMA, DEFAULT_GYRO_SIGMA_RAD_S};
+pub use initial::Initial;
 pub use log::{Log, LogReader};
 pub use outputs::{
     DEFAULT_DISPLAY_RATE_HZ, FrameConvention, McapSink, NavMcapWriter, OutputOptions, Outputs, ReplayFiles,
-    mean_array_specific_force, replay_log,
+    mean_array_specific_force, replay_log, replay_log_into,
 };
 pub use replay::{Replay, ReplaySetup, Sink, Solved, Summary};
-pub use report::ReportWriter;
+pub use report::{ReportWriter, TIMESERIES_COLUMNS, timeseries_values};
 pub use simulate::{SimulationSpec, simulate_to};
 pub use tilt::PoseTilt;
 

@@ -582,6 +582,20 @@ pub fn replay_log(
     extra_inputs: &[&Path],
     progress: impl FnMut(u64),
 ) -> Result<Summary, PipelineError> {
+    replay_log_into(config, files, log, initial, extra_inputs, progress, &mut ())
+}
+
+/// [`replay_log`], every solved sample also handed to `sink` (after the
+/// outputs have it): how the Python bindings collect the time series.
+pub fn replay_log_into(
+    config: &ReplayConfig,
+    files: &ReplayFiles,
+    log: Log,
+    initial: Option<NavState>,
+    extra_inputs: &[&Path],
+    progress: impl FnMut(u64),
+    sink: &mut dyn Sink,
+) -> Result<Summary, PipelineError> {
     config.validate()?;
     // Before anything is opened for writing: no output may be an input.
     let mut inputs: Vec<&Path> = [Some(&files.input), files.geometry.as_ref(), files.calibration.as_ref()]
@@ -614,7 +628,11 @@ pub fn replay_log(
         files.output,
     )?;
     let replay = Replay::new(config, setup)?;
-    let mut summary = replay.run(&mut reader, &mut outputs, progress)?;
+    let mut both = |s: &crate::Solved<'_>| {
+        outputs.solved(s)?;
+        sink.solved(s)
+    };
+    let mut summary = replay.run(&mut reader, &mut both, progress)?;
     let stats = reader.stats();
     if summary.samples_read < 2 {
         let why = stats.map(|st| format!(" (skipped: {:?})", st.skipped)).unwrap_or_default();

@@ -113,6 +113,12 @@ pub struct EstimatorUsed {
 }
 
 impl EstimatorUsed {
+    /// The recursive estimator's tuning (the configuration's, completed
+    /// from the calibration file).
+    pub fn tuning(&self) -> &RecursiveTuning {
+        &self.tuning
+    }
+
     /// The configuration first, then the calibration file's settings, then
     /// the defaults.
     pub fn resolve(

@@ -142,6 +142,64 @@ struct Row {
     truth: Option<NavState>,
 }
 
+impl Row {
+    fn of(s: &Solved<'_>) -> Row {
+        Row {
+            time_s: s.sample.time_s,
+            omega_accel: s.step.solution.omega_ib_b,
+            omega_gyro: s.gyro_rate_b,
+            omega_truth: s.truth.map(|x| x.omega_ib_b),
+            accel: s.step.accel,
+            gyro: s.step.gyro,
+            truth: s.truth.map(|x| x.nav_state()),
+        }
+    }
+
+    /// The `timeseries.csv` values ([`TIMESERIES_COLUMNS`]).
+    fn values(&self) -> [f64; 24] {
+        let nan3 = nalgebra::Vector3::repeat(f64::NAN);
+        let rate_err =
+            |w: Option<nalgebra::Vector3<f64>>| w.map_or(f64::NAN, |w| (self.omega_accel - w).norm().to_degrees());
+        let diff = |s: &Option<NavState>| s.map(|s| self.accel.difference(&s));
+        let (dg, dt) = (diff(&self.gyro), diff(&self.truth));
+        let att =
+            |d: Option<abins_navigation::StateDifference>| d.map_or(f64::NAN, |d| d.attitude_angle_rad().to_degrees());
+        let hor = |d: Option<abins_navigation::StateDifference>| d.map_or(f64::NAN, |d| d.horizontal_m());
+        let ver = |d: Option<abins_navigation::StateDifference>| d.map_or(f64::NAN, |d| d.down_m.abs());
+        let wg = self.omega_gyro.unwrap_or(nan3);
+        let wt = self.omega_truth.unwrap_or(nan3);
+        let (lg, log, ag) = self
+            .gyro
+            .map_or((f64::NAN, f64::NAN, f64::NAN), |g| (g.lat_rad.to_degrees(), g.lon_rad.to_degrees(), g.alt_m));
+        [
+            self.time_s,
+            self.omega_accel.x,
+            self.omega_accel.y,
+            self.omega_accel.z,
+            wg.x,
+            wg.y,
+            wg.z,
+            wt.x,
+            wt.y,
+            wt.z,
+            rate_err(self.omega_gyro),
+            rate_err(self.omega_truth),
+            att(dg),
+            att(dt),
+            hor(dg),
+            hor(dt),
+            ver(dg),
+            ver(dt),
+            self.accel.lat_rad.to_degrees(),
+            self.accel.lon_rad.to_degrees(),
+            self.accel.alt_m,
+            lg,
+            log,
+            ag,
+        ]
+    }
+}
+
 /// Collects rows and writes the report directory.
 ///
 /// The directory is built under a temporary name next to its final one and
@@ -176,10 +234,42 @@ fn spans_decades(series: &[Series]) -> bool {
 /// Below this gyro rate the relative error is not plotted (it diverges).
 const MIN_SCATTER_RATE_DPS: f64 = 30.0;
 
-const CSV_HEADER: &str = "time,wx_accel,wy_accel,wz_accel,wx_gyro,wy_gyro,wz_gyro,wx_truth,wy_truth,wz_truth,\
-rate_err_vs_gyro_dps,rate_err_vs_truth_dps,att_err_vs_gyro_deg,att_err_vs_truth_deg,\
-horiz_err_vs_gyro_m,horiz_err_vs_truth_m,vert_err_vs_gyro_m,vert_err_vs_truth_m,\
-lat_accel,lon_accel,alt_accel,lat_gyro,lon_gyro,alt_gyro";
+/// The columns of the report's `timeseries.csv` ([`timeseries_values`]):
+/// s, rad/s (ω of each chain and of the truth), deg/s and deg (errors of
+/// the accelerometric chain against the gyro chain and the truth), m, and
+/// deg, deg, m (each chain's position). NaN where a reference is absent.
+pub const TIMESERIES_COLUMNS: [&str; 24] = [
+    "time",
+    "wx_accel",
+    "wy_accel",
+    "wz_accel",
+    "wx_gyro",
+    "wy_gyro",
+    "wz_gyro",
+    "wx_truth",
+    "wy_truth",
+    "wz_truth",
+    "rate_err_vs_gyro_dps",
+    "rate_err_vs_truth_dps",
+    "att_err_vs_gyro_deg",
+    "att_err_vs_truth_deg",
+    "horiz_err_vs_gyro_m",
+    "horiz_err_vs_truth_m",
+    "vert_err_vs_gyro_m",
+    "vert_err_vs_truth_m",
+    "lat_accel",
+    "lon_accel",
+    "alt_accel",
+    "lat_gyro",
+    "lon_gyro",
+    "alt_gyro",
+];
+
+/// One solved sample's `timeseries.csv` row, in [`TIMESERIES_COLUMNS`]'
+/// order: what the report writes (and the Python bindings return).
+pub fn timeseries_values(s: &Solved<'_>) -> [f64; 24] {
+    Row::of(s).values()
+}
 
 impl ReportWriter {
     /// Stage the report directory `dir` and start `timeseries.csv` in it.
@@ -188,7 +278,8 @@ impl ReportWriter {
     pub fn create(dir: &Path, output_rate_hz: Option<f64>) -> Result<Self, PipelineError> {
         let staged = StagedDir::create(dir)?;
         let mut csv = staged.create_file("timeseries.csv")?;
-        writeln!(csv, "{CSV_HEADER}").map_err(|error| ReplayError::Io { path: dir.to_owned(), error })?;
+        writeln!(csv, "{}", TIMESERIES_COLUMNS.join(","))
+            .map_err(|error| ReplayError::Io { path: dir.to_owned(), error })?;
         Ok(ReportWriter {
             dir: staged,
             csv,
@@ -201,46 +292,7 @@ impl ReportWriter {
     }
 
     fn add(&mut self, r: &Row, stamp_ns: i64) -> Result<(), PipelineError> {
-        let nan3 = nalgebra::Vector3::repeat(f64::NAN);
-        let rate_err =
-            |w: Option<nalgebra::Vector3<f64>>| w.map_or(f64::NAN, |w| (r.omega_accel - w).norm().to_degrees());
-        let diff = |s: &Option<NavState>| s.map(|s| r.accel.difference(&s));
-        let (dg, dt) = (diff(&r.gyro), diff(&r.truth));
-        let att =
-            |d: Option<abins_navigation::StateDifference>| d.map_or(f64::NAN, |d| d.attitude_angle_rad().to_degrees());
-        let hor = |d: Option<abins_navigation::StateDifference>| d.map_or(f64::NAN, |d| d.horizontal_m());
-        let ver = |d: Option<abins_navigation::StateDifference>| d.map_or(f64::NAN, |d| d.down_m.abs());
-        let wg = r.omega_gyro.unwrap_or(nan3);
-        let wt = r.omega_truth.unwrap_or(nan3);
-        let (lg, log, ag) = r
-            .gyro
-            .map_or((f64::NAN, f64::NAN, f64::NAN), |g| (g.lat_rad.to_degrees(), g.lon_rad.to_degrees(), g.alt_m));
-        let values = [
-            r.time_s,
-            r.omega_accel.x,
-            r.omega_accel.y,
-            r.omega_accel.z,
-            wg.x,
-            wg.y,
-            wg.z,
-            wt.x,
-            wt.y,
-            wt.z,
-            rate_err(r.omega_gyro),
-            rate_err(r.omega_truth),
-            att(dg),
-            att(dt),
-            hor(dg),
-            hor(dt),
-            ver(dg),
-            ver(dt),
-            r.accel.lat_rad.to_degrees(),
-            r.accel.lon_rad.to_degrees(),
-            r.accel.alt_m,
-            lg,
-            log,
-            ag,
-        ];
+        let values = r.values();
         // Straight into the buffered file: no string per value or row, and
         // serde_json's shortest round-trip float formatting (several times
         // faster than `{}`; a third of replay's time went there).
@@ -467,18 +519,7 @@ impl ReportWriter {
 
 impl Sink for ReportWriter {
     fn solved(&mut self, s: &Solved<'_>) -> Result<(), PipelineError> {
-        self.add(
-            &Row {
-                time_s: s.sample.time_s,
-                omega_accel: s.step.solution.omega_ib_b,
-                omega_gyro: s.gyro_rate_b,
-                omega_truth: s.truth.map(|x| x.omega_ib_b),
-                accel: s.step.accel,
-                gyro: s.step.gyro,
-                truth: s.truth.map(|x| x.nav_state()),
-            },
-            s.sample.stamp_ns,
-        )
+        self.add(&Row::of(s), s.sample.stamp_ns)
     }
 }
 

@@ -319,6 +319,42 @@ pub struct StrapdownRun {
     pub output: OutputOptions,
 }
 
+/// The gyro-based chain over IMU records, one at a time: what
+/// [`strapdown_log`] integrates (and the Python bindings' `strapdown`).
+pub struct ImuChain {
+    ins: Strapdown,
+    previous_s: Option<f64>,
+}
+
+impl ImuChain {
+    /// Start at `initial` (its time replaced by `start_s`, the first
+    /// record's), integrating with `input`.
+    pub fn try_new(initial: NavState, start_s: f64, earth: EarthModel, input: ImuInput) -> Result<Self, PipelineError> {
+        let start = NavState { time_s: start_s, ..initial };
+        let ins = Strapdown::try_new(start, earth, input).map_err(|source| PipelineError::Strapdown {
+            chain: "gyro",
+            time_s: start.time_s,
+            source,
+        })?;
+        Ok(ImuChain { ins, previous_s: None })
+    }
+
+    /// The state after `r`, and the body rate over its interval, rad/s (for
+    /// increments the mean rate; the first increment's interval is unknown:
+    /// zero).
+    pub fn push(&mut self, r: &ImuRecord) -> Result<(&NavState, Vector3<f64>), PipelineError> {
+        let time_s = r.time_s();
+        let (s, omega_b) = match r {
+            ImuRecord::Rate(s) => (self.ins.push_rate(s), s.omega_ib_b),
+            ImuRecord::Increment(s) => {
+                (self.ins.push_increment(s), self.previous_s.map_or(Vector3::zeros(), |p| s.dtheta_b / (time_s - p)))
+            }
+        };
+        self.previous_s = Some(time_s);
+        Ok((s.map_err(|source| PipelineError::Strapdown { chain: "gyro", time_s, source })?, omega_b))
+    }
+}
+
 /// Integrate the whole log; returns the number of states written.
 pub fn strapdown_log(run: &StrapdownRun, mut progress: impl FnMut(u64)) -> Result<u64, PipelineError> {
     let name = run.input.display().to_string();
@@ -331,29 +367,13 @@ pub fn strapdown_log(run: &StrapdownRun, mut progress: impl FnMut(u64)) -> Resul
     let Some(mut record) = log.next_record()? else {
         return Err(PipelineError::Data(format!("{name}: no data rows")));
     };
-    let start = NavState { time_s: record.0.time_s(), ..run.initial };
-    let mut ins = Strapdown::try_new(start, run.earth, input).map_err(|source| PipelineError::Strapdown {
-        chain: "gyro",
-        time_s: start.time_s,
-        source,
-    })?;
+    let mut chain = ImuChain::try_new(run.initial, record.0.time_s(), run.earth, input)?;
     let mut out = NavOutput::create(&run.out, run.output)?;
     let mut rows = 0u64;
-    let mut previous_s: Option<f64> = None;
     loop {
         let (r, ns) = &record;
-        let time_s = r.time_s();
-        let (s, omega_b) = match r {
-            ImuRecord::Rate(s) => (ins.push_rate(s), s.omega_ib_b),
-            // The mean rate over the interval (the first increment's
-            // interval is unknown: zero).
-            ImuRecord::Increment(s) => {
-                (ins.push_increment(s), previous_s.map_or(Vector3::zeros(), |p| s.dtheta_b / (time_s - p)))
-            }
-        };
-        previous_s = Some(time_s);
-        let s = *s.map_err(|source| PipelineError::Strapdown { chain: "gyro", time_s, source })?;
-        out.write(*ns, &s, omega_b)?;
+        let (s, omega_b) = chain.push(r)?;
+        out.write(*ns, s, omega_b)?;
         rows += 1;
         if rows.is_multiple_of(4096) {
             progress(rows);

@@ -12,6 +12,25 @@ use std::path::{Path, PathBuf};
 /// Header of a navigation CSV (the column names of the peer `pyins`).
 pub const NAV_HEADER: &str = "time,lat,lon,alt,VN,VE,VD,roll,pitch,heading";
 
+/// One navigation CSV row's values, in [`NAV_HEADER`]'s order and units
+/// (s, deg, deg, m, m/s × 3, deg × 3; heading in (−180°, 180°]): what
+/// [`NavCsvWriter`] prints, and what the Python bindings return.
+pub fn nav_row(s: &NavState) -> [f64; 10] {
+    let (roll, pitch, heading) = euler_from_quat(&s.q_nb);
+    [
+        s.time_s,
+        s.lat_rad.to_degrees(),
+        s.lon_rad.to_degrees(),
+        s.alt_m,
+        s.v_n.x,
+        s.v_n.y,
+        s.v_n.z,
+        roll.to_degrees(),
+        pitch.to_degrees(),
+        heading.to_degrees(),
+    ]
+}
+
 /// Writes `time,lat,lon,alt,VN,VE,VD,roll,pitch,heading` rows (s, deg, deg,
 /// m, m/s, deg) to a file that gets its final name on [`NavCsvWriter::finish`].
 #[derive(Debug)]
@@ -43,21 +62,9 @@ impl NavCsvWriter {
         })
     }
 
-    /// Append one state. Heading is in (−180°, 180°].
+    /// Append one state ([`nav_row`]).
     pub fn write(&mut self, s: &NavState) -> Result<(), ReplayError> {
-        let (roll, pitch, heading) = euler_from_quat(&s.q_nb);
-        let values = [
-            s.time_s,
-            s.lat_rad.to_degrees(),
-            s.lon_rad.to_degrees(),
-            s.alt_m,
-            s.v_n.x,
-            s.v_n.y,
-            s.v_n.z,
-            roll.to_degrees(),
-            pitch.to_degrees(),
-            heading.to_degrees(),
-        ];
+        let values = nav_row(s);
         self.line.clear();
         for (k, &x) in values.iter().enumerate() {
             if k > 0 {

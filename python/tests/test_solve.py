@@ -1,0 +1,97 @@
+"""abins.solve against the replay (itself equal to the CLI's output), and
+abins.crb against an independent Fisher information computed here."""
+
+import numpy as np
+import pytest
+
+import abins
+
+
+@pytest.mark.parametrize("log, solver", [
+    ("six_radial_log", None),  # the closed form
+    ("triads_log", None),      # the smoothed recursive estimator
+    ("triads_log", "lsq"),
+    ("triads_log", "ml"),
+])
+def test_solve_equals_the_replays_rate(request, log, solver):
+    path = request.getfixturevalue(log)
+    options = {} if solver is None else {"solver": solver}
+    data = abins.read_log(path)
+    geometry = abins.Geometry.from_mcap(path)
+    s = abins.solve(geometry, data["readings_mps2"], stamp_ns=data["stamp_ns"],
+                    initial_rate=data["gyro_b_rad_s"][0], **options)
+    ts, summary = abins.replay(path, as_frame=False, quiet=True, **options)
+    assert s["solver"] == summary["solver"]
+    w = s["omega_ib_b_rad_s"]
+    np.testing.assert_array_equal(w, np.column_stack([ts["wx_accel"], ts["wy_accel"], ts["wz_accel"]]))
+    n = len(w)
+    assert s["omega_cov_rad2_s2"].shape == (n, 3, 3) and s["f_o_b_mps2"].shape == (n, 3)
+
+
+def test_solve_on_a_uniform_interval_and_its_flags(triads_log):
+    data = abins.read_log(triads_log)
+    geometry = abins.Geometry.from_mcap(triads_log)
+    r = data["readings_mps2"][:500]
+    a = abins.solve(geometry, r, dt_s=0.005, solver="lsq", initial_rate=data["gyro_b_rad_s"][0])
+    b = abins.solve(geometry, r, stamp_ns=np.arange(500, dtype=np.int64) * 5_000_000, solver="lsq",
+                    initial_rate=data["gyro_b_rad_s"][0])
+    # Least squares does not integrate: the first interval does not matter.
+    np.testing.assert_array_equal(a["omega_ib_b_rad_s"], b["omega_ib_b_rad_s"])
+    # Without a prior the first sample's sign is arbitrary and says so.
+    c = abins.solve(geometry, r, dt_s=0.005, solver="lsq")
+    assert c["sign_ambiguous"][0]
+    # ε is observed by triads; the closed form's is NaN.
+    assert np.isfinite(a["epsilon_b_rad_s2"]).all()
+
+
+def test_solve_rejects_bad_input(triads_log):
+    geometry = abins.Geometry.from_mcap(triads_log)
+    with pytest.raises(abins.ConfigError, match=r"expected shape \(N, 24\)"):
+        abins.solve(geometry, np.zeros((10, 23)), dt_s=0.01)
+    with pytest.raises(abins.ConfigError, match="exactly one"):
+        abins.solve(geometry, np.zeros((10, 24)))
+    with pytest.raises(abins.ConfigError, match="not increasing"):
+        abins.solve(geometry, np.zeros((3, 24)), stamp_ns=np.array([0, 2, 1]))
+    with pytest.raises(abins.DataError, match="six radial"):
+        abins.solve(geometry, np.zeros((3, 24)), dt_s=0.01, solver="closed-form")
+    r = np.full((3, 24), 9.81)
+    r[1, 5] = np.nan
+    with pytest.raises(abins.DataError, match="t = 0.01"):
+        abins.solve(geometry, r, dt_s=0.01, solver="lsq", initial_rate=[1.0, 2.0, 3.0])
+
+
+def test_geometry_from_arrays_matches_the_file(triads_log):
+    g = abins.Geometry.from_mcap(triads_log)
+    same = abins.Geometry.from_triads(g.triad_positions_m, g.triad_rotations)
+    np.testing.assert_array_equal(same.positions_m, g.positions_m)
+    np.testing.assert_array_equal(same.axes, g.axes)
+    single = abins.Geometry(g.positions_m, g.axes)
+    assert len(single) == 24 and single.triad_positions_m.shape == (0, 3)
+    with pytest.raises(abins.ConfigError):
+        abins.Geometry(np.zeros((6, 3)), np.zeros((6, 3)))  # zero axes
+    with pytest.raises(abins.InputError):
+        abins.Geometry.from_toml("/nonexistent/geometry.toml")
+
+
+def fisher_information(positions, axes, sigmas, omega):
+    """Σ Jᵀ J / σ² for A_i = e_i·(w + ε × r_i + ω × (ω × r_i)) over θ = (ω, ε, w).
+
+    The gradient, by hand: ∂A/∂w = e; ∂A/∂ε = r × e; and from
+    e·(ω × (ω × r)) = (e·ω)(ω·r) − |ω|²(e·r), ∂A/∂ω = (ω·r) e + (e·ω) r − 2 (e·r) ω.
+    """
+    e, r = np.asarray(axes), np.asarray(positions)
+    d_omega = ((r @ omega)[:, None] * e + (e @ omega)[:, None] * r
+               - 2 * np.einsum("ij,ij->i", e, r)[:, None] * omega[None, :])
+    jac = np.hstack([d_omega, np.cross(r, e), e]) / np.asarray(sigmas)[:, None]
+    return jac.T @ jac
+
+
+def test_crb_is_the_inverse_fisher_information(triads_log):
+    g = abins.Geometry.from_mcap(triads_log)
+    sigmas = np.linspace(0.01, 0.03, len(g))
+    omegas = np.array([[3.0, -1.0, 2.0], [0.5, 8.0, -4.0]])
+    bound = abins.crb(g, omegas, list(sigmas))
+    assert bound.shape == (2, 9, 9)
+    for k, omega in enumerate(omegas):
+        expected = np.linalg.inv(fisher_information(g.positions_m, g.axes, sigmas, omega))
+        np.testing.assert_allclose(bound[k], expected, rtol=1e-8, atol=1e-12 * np.abs(expected).max())
