@@ -1,7 +1,7 @@
 //! Initial navigation state from flags or a TOML file (degrees at this edge).
 
-pub use abins_pipeline::Initial;
-use anyhow::{Context, bail};
+pub use abins_pipeline::{Initial, InitialValues};
+use anyhow::Context;
 use nalgebra::Vector3;
 use serde::Deserialize;
 use std::path::PathBuf;
@@ -73,36 +73,28 @@ pub fn level(
     if let Some((roll, pitch)) = initial.level(&input.display().to_string(), &mean_f_b(seconds)?)?
         && !quiet
     {
-        eprintln!(
-            "levelled from the first {seconds} s: roll {:.4} deg, pitch {:.4} deg",
-            roll.to_degrees(),
-            pitch.to_degrees()
-        );
+        say_levelled(seconds, roll, pitch);
     }
     Ok(())
 }
 
-impl InitArgs {
-    /// Whether any initial-state flag or file is given.
-    pub fn given(&self) -> bool {
-        self.init.is_some()
-            || [self.lat, self.lon, self.alt, self.roll, self.pitch, self.heading, self.vn, self.ve, self.vd]
-                .iter()
-                .any(Option::is_some)
-    }
+/// The note levelling prints (angles in rad).
+pub fn say_levelled(seconds: f64, roll: f64, pitch: f64) {
+    eprintln!(
+        "levelled from the first {seconds} s: roll {:.4} deg, pitch {:.4} deg",
+        roll.to_degrees(),
+        pitch.to_degrees()
+    );
+}
 
+impl InitArgs {
     /// Merge the file and the flags; position is required.
     pub fn resolve(&self) -> anyhow::Result<Initial> {
-        Ok(self.resolve_lab_or_not(false)?.0)
+        Ok(self.values()?.resolve(false)?.0)
     }
 
-    /// [`Self::resolve`], but without a latitude and longitude (neither
-    /// flag nor file) the start of a lab frame at 0, 0: `(initial, true)`.
-    pub fn resolve_allowing_lab(&self) -> anyhow::Result<(Initial, bool)> {
-        self.resolve_lab_or_not(true)
-    }
-
-    fn resolve_lab_or_not(&self, lab_allowed: bool) -> anyhow::Result<(Initial, bool)> {
+    /// The flags over the `--init` file.
+    pub fn values(&self) -> anyhow::Result<InitialValues> {
         let file = match &self.init {
             Some(p) => {
                 let text =
@@ -111,43 +103,16 @@ impl InitArgs {
             }
             None => InitFile::default(),
         };
-        let need = |flag: Option<f64>, file: Option<f64>, name: &str| -> anyhow::Result<f64> {
-            match flag.or(file) {
-                Some(x) if x.is_finite() => Ok(x),
-                Some(x) => bail!("initial {name} is not finite: {x}"),
-                None => bail!("initial {name} is required (flag --{name} or `{name}_...` in --init FILE)"),
-            }
-        };
-        let opt = |flag: Option<f64>, file: Option<f64>, name: &str| -> anyhow::Result<Option<f64>> {
-            match flag.or(file) {
-                Some(x) if !x.is_finite() => bail!("initial {name} is not finite: {x}"),
-                v => Ok(v),
-            }
-        };
-        let z = |x: Option<f64>| x.unwrap_or(0.0);
-        let lab = lab_allowed && self.lat.or(file.lat_deg).is_none() && self.lon.or(file.lon_deg).is_none();
-        let (lat_deg, lon_deg) = if lab {
-            (0.0, 0.0)
-        } else {
-            let lat_deg = need(self.lat, file.lat_deg, "lat")?;
-            if lat_deg.abs() >= 90.0 {
-                bail!("initial latitude {lat_deg} deg is outside (-90, 90)");
-            }
-            (lat_deg, need(self.lon, file.lon_deg, "lon")?)
-        };
-        let initial = Initial {
-            lat_deg,
-            lon_deg,
-            alt_m: z(opt(self.alt, file.alt_m, "alt")?),
-            roll_deg: opt(self.roll, file.roll_deg, "roll")?,
-            pitch_deg: opt(self.pitch, file.pitch_deg, "pitch")?,
-            heading_deg: z(opt(self.heading, file.heading_deg, "heading")?),
-            v_n: Vector3::new(
-                z(opt(self.vn, file.vn_mps, "vn")?),
-                z(opt(self.ve, file.ve_mps, "ve")?),
-                z(opt(self.vd, file.vd_mps, "vd")?),
-            ),
-        };
-        Ok((initial, lab))
+        Ok(InitialValues {
+            lat_deg: self.lat.or(file.lat_deg),
+            lon_deg: self.lon.or(file.lon_deg),
+            alt_m: self.alt.or(file.alt_m),
+            roll_deg: self.roll.or(file.roll_deg),
+            pitch_deg: self.pitch.or(file.pitch_deg),
+            heading_deg: self.heading.or(file.heading_deg),
+            vn_mps: self.vn.or(file.vn_mps),
+            ve_mps: self.ve.or(file.ve_mps),
+            vd_mps: self.vd.or(file.vd_mps),
+        })
     }
 }

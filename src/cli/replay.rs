@@ -103,9 +103,10 @@ pub struct Args {
     /// report's timeseries.csv (the statistics use every sample).
     #[arg(long, value_name = "HZ")]
     pub output_rate: Option<f64>,
-    /// At most this many samples per second on /tf and the odometry topics
-    /// (they repeat the full-rate attitude, position, velocity and rate
-    /// topics for a 3D view); 0: every sample written.
+    /// At most this many samples per second on /tf, the odometry and the
+    /// NavSatFix position (a 3D view and a map; the attitude, velocity,
+    /// rate, specific force and error topics keep every sample); 0: every
+    /// sample written.
     #[arg(long, value_name = "HZ", default_value_t = abins_pipeline::DEFAULT_DISPLAY_RATE_HZ)]
     pub display_rate: f64,
 }
@@ -173,24 +174,21 @@ pub fn replay(a: &Args, quiet: bool) -> anyhow::Result<Summary> {
     // the log embeds no truth, else the truth at the first sample. Without
     // a position (or with --earth flat and none), a flat-Earth lab frame at
     // the start: the rate and the attitude do not depend on it.
-    let initial = if !a.init.given() && log.truth.is_some() {
-        None
-    } else {
-        let (mut initial, lab) = a.init.resolve_allowing_lab()?;
-        super::init::level(&mut initial, a.level, &a.input, quiet, |s| {
-            abins_pipeline::mean_array_specific_force(&files, s)
-        })?;
-        if lab {
-            if !quiet {
-                eprintln!(
-                    "note: no --lat/--lon: navigating in a flat-Earth lab frame at the start point (positions are \
-                     metres from it; rate and attitude are unaffected)"
-                );
-            }
-            config.earth = abins_navigation::EarthModel::FlatLocal { gravity_mps2: a.earth.gravity_mps2 };
+    let use_truth = log.truth.is_some() && a.init.init.is_none();
+    let start = abins_pipeline::replay_start(&a.init.values()?, a.level, &files, use_truth)?;
+    if let (Some((roll, pitch)), false) = (start.levelled, quiet) {
+        super::init::say_levelled(a.level.unwrap_or_default(), roll, pitch);
+    }
+    if start.initial.is_none() && a.level.is_some() && !quiet {
+        eprintln!("note: --level ignored: the initial state is the log's truth (give one to level it)");
+    }
+    if start.lab {
+        if !quiet {
+            eprintln!("note: {}", abins_pipeline::LAB_FRAME_NOTE);
         }
-        Some(initial.state(0.0))
-    };
+        config.earth = abins_navigation::EarthModel::FlatLocal { gravity_mps2: a.earth.gravity_mps2 };
+    }
+    let initial = start.initial;
     let extra: Vec<&Path> = a.init.init.as_deref().into_iter().collect();
     let progress = progress_bar(quiet, log.expected_samples)?;
     let summary = abins_pipeline::replay_log(&config, &files, log, initial, &extra, |n| progress.set_position(n));

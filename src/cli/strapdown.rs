@@ -26,8 +26,9 @@ pub struct Args {
     /// Frames of the MCAP output's odometry and /tf.
     #[arg(long, value_enum, default_value_t = FrameArg::Enu)]
     frame_convention: FrameArg,
-    /// MCAP output: at most this many samples per second on /tf and the
-    /// odometry (the other topics have every sample); 0: every sample.
+    /// MCAP output: at most this many samples per second on /tf, the
+    /// odometry and the NavSatFix position (the attitude, velocity and rate
+    /// topics have every sample); 0: every sample.
     #[arg(long, value_name = "HZ", default_value_t = abins_pipeline::DEFAULT_DISPLAY_RATE_HZ)]
     display_rate: f64,
     #[command(flatten)]

@@ -39,13 +39,23 @@ impl GyroInformation {
         Self::default()
     }
 
-    /// One axis: reading `rate_rad_s` along the unit `axis_b` (array axes)
-    /// with noise σ `sigma_rad_s`; left out when `|rate| ≥ range_rad_s` or
-    /// not finite. Refused: a σ that is not positive and finite.
+    /// The axes in span all three directions: ω (with its sign) is
+    /// determined by the gyros alone.
+    pub fn sees_every_axis(&self) -> bool {
+        self.axes >= 3 && self.information.determinant() > 0.0
+    }
+
+    /// One axis: the gyro's output `reading_rad_s` along the unit `axis_b`
+    /// (array axes), which measures `u·ω + bias_rad_s` with noise σ
+    /// `sigma_rad_s`; left out when the output is at or beyond its range
+    /// (`|reading| ≥ range_rad_s`: saturation is judged on what the gyro
+    /// put out, before the bias comes off) or not finite. Refused: a σ that
+    /// is not positive and finite.
     pub fn add_axis(
         &mut self,
         axis_b: &Vector3<f64>,
-        rate_rad_s: f64,
+        reading_rad_s: f64,
+        bias_rad_s: f64,
         sigma_rad_s: f64,
         range_rad_s: Option<f64>,
     ) -> Result<(), SolverError> {
@@ -56,7 +66,8 @@ impl GyroInformation {
                 expected: "finite and > 0",
             });
         }
-        if !rate_rad_s.is_finite() || range_rad_s.is_some_and(|r| rate_rad_s.abs() >= r) {
+        let rate_rad_s = reading_rad_s - bias_rad_s;
+        if !rate_rad_s.is_finite() || range_rad_s.is_some_and(|r| reading_rad_s.abs() >= r) {
             self.dropped += 1;
             return Ok(());
         }
@@ -67,19 +78,20 @@ impl GyroInformation {
         Ok(())
     }
 
-    /// A gyro triad reading `rate_sensor` in its sensor frame, whose axes
-    /// are the columns of `array_from_sensor`; each axis as
-    /// [`Self::add_axis`].
+    /// A gyro triad with output `reading_sensor` and bias `bias_sensor` in
+    /// its sensor frame, whose axes are the columns of `array_from_sensor`;
+    /// each axis as [`Self::add_axis`].
     pub fn add_triad(
         &mut self,
         array_from_sensor: &Matrix3<f64>,
-        rate_sensor: &Vector3<f64>,
+        reading_sensor: &Vector3<f64>,
+        bias_sensor: &Vector3<f64>,
         sigma_rad_s: f64,
         range_rad_s: Option<f64>,
     ) -> Result<(), SolverError> {
         for j in 0..3 {
             let axis = array_from_sensor.column(j).into_owned();
-            self.add_axis(&axis, rate_sensor[j], sigma_rad_s, range_rad_s)?;
+            self.add_axis(&axis, reading_sensor[j], bias_sensor[j], sigma_rad_s, range_rad_s)?;
         }
         Ok(())
     }

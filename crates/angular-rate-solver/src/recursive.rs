@@ -234,6 +234,12 @@ impl Recursive {
         self.state
     }
 
+    /// The latest filtered ω and its covariance, once initialised.
+    pub fn rate_estimate(&self) -> Option<(Vector3<f64>, Matrix3<f64>)> {
+        let (x, p) = self.state.as_ref()?;
+        Some((x.fixed_rows::<3>(0).into_owned(), p.fixed_view::<3, 3>(0, 0).into_owned()))
+    }
+
     fn set_pending(&mut self, prior: Option<Vector3<f64>>) {
         self.prior = prior;
         self.anchored = prior.is_some();
@@ -576,8 +582,8 @@ impl Recursive {
             }
             None => {
                 // Gyros that see every axis anchor the sign from the start.
-                if let Some(g) = gyro.filter(|_| self.prior.is_none())
-                    && let Some(inv) = g.information.try_inverse().filter(|_| g.axes >= 3)
+                if let Some(g) = gyro.filter(|g| self.prior.is_none() && g.sees_every_axis())
+                    && let Some(inv) = g.information.try_inverse()
                 {
                     self.prior = Some(inv * g.weighted_rate);
                 }
@@ -585,7 +591,7 @@ impl Recursive {
                 (x, p, self.iterations.max(FIRST_ITERATIONS), true)
             }
         };
-        if gyro.is_some_and(|g| g.axes >= 3 && g.information.determinant() > 0.0) {
+        if gyro.is_some_and(GyroInformation::sees_every_axis) {
             self.anchored = true;
         }
         let lp = spd::cholesky(&p_pred.data.0).ok_or(SolverError::Singular { what: "predicted covariance" })?;
@@ -607,6 +613,9 @@ impl Recursive {
         let p = Matrix9::from_data(ArrayStorage(spd::inverse(&c)));
         // −2 log p(A | past) up to a constant of the readings alone (Laplace
         // at the update): the MAP cost plus log det Λ_post − log det Λ_pred.
+        // The accelerometers' only: the sign test it serves runs without
+        // gyros (with them, Λ_post's determinant holds their information
+        // and the cost lacks their residual).
         let log_det = |l: &[[f64; 9]; 9]| 2.0 * (0..9).map(|i| l[i][i].ln()).sum::<f64>();
         let xl = x_lin(&xj);
         let dx = xj - x_pred;
@@ -713,6 +722,45 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn predict_is_f_p_ft_plus_q_with_the_full_transition() {
+        // The in-place block updates against an explicit 9 × 9 F and Q.
+        let g = six_radial();
+        let r = Recursive::builder(&g)
+            .with_initial_rate(Vector3::x())
+            .rate_noise(0.3)
+            .angular_accel_noise(7.0)
+            .specific_force_noise(2.0)
+            .build()
+            .unwrap();
+        let x0 = Vector9::from([3.0, -2.0, 5.0, 0.1, 0.2, 0.3, 1.0, -4.0, -9.0]);
+        let a = Matrix9::from_fn(|i, j| ((i * 7 + j * 3) % 5) as f64 * 0.1 + if i == j { 1.0 } else { 0.0 });
+        let p0 = a * a.transpose();
+        let dt = 1e-2;
+        let (mut x, mut p) = (x0, p0);
+        r.predict(&mut x, &mut p, dt);
+        let (fa, fb) = specific_force_transition(&x0, dt);
+        let mut f = Matrix9::identity();
+        f.fixed_view_mut::<3, 3>(0, 3).copy_from(&(Matrix3::identity() * dt));
+        f.fixed_view_mut::<3, 3>(6, 0).copy_from(&fa);
+        f.fixed_view_mut::<3, 3>(6, 6).copy_from(&fb);
+        let (qw, qe, qf) = (0.3f64.powi(2), 7.0f64.powi(2), 2.0f64.powi(2));
+        let mut q = Matrix9::zeros();
+        for k in 0..3 {
+            q[(k, k)] = qe * dt.powi(3) / 3.0 + qw * dt;
+            q[(k, k + 3)] = qe * dt * dt / 2.0;
+            q[(k + 3, k)] = qe * dt * dt / 2.0;
+            q[(k + 3, k + 3)] = qe * dt;
+            q[(k + 6, k + 6)] = qf * dt;
+        }
+        let expected = f * p0 * f.transpose() + q;
+        assert!((p - expected).abs().max() < 1e-12 * expected.abs().max(), "{p} vs {expected}");
+        // The mean: ω + ε Δt, ε, w_O − Δt ω × w_O (ω before the step).
+        let (w, e, wo) = (x0.fixed_rows::<3>(0), x0.fixed_rows::<3>(3), x0.fixed_rows::<3>(6));
+        assert_eq!(x.fixed_rows::<3>(0).into_owned(), w + dt * e);
+        assert_eq!(x.fixed_rows::<3>(6).into_owned(), wo - dt * w.cross(&wo));
     }
 
     #[test]

@@ -70,12 +70,6 @@ pub struct SignTest<H: Hypothesis> {
     rival: Option<H>,
     /// Σ evidence(rival) − Σ evidence(kept) since the test started.
     margin: f64,
-    /// The rival's evidence leads (`margin < 0`): its solutions come out
-    /// while the test is open. (A hysteresis on the lead, tried at 4, made
-    /// it worse on the face-diagonal six: there the margin stays within a
-    /// few units of zero and its sign is what carries the information.)
-    rival_leads: bool,
-    started_at: u64,
     pushed: u64,
     decisions: Vec<SignDecision>,
     /// Sample intervals whose solutions come out flagged: from a test's
@@ -91,8 +85,6 @@ impl<H: Hypothesis> SignTest<H> {
             kept: stage,
             rival: None,
             margin: 0.0,
-            rival_leads: false,
-            started_at: 0,
             pushed: 0,
             decisions: Vec::new(),
             open: std::collections::VecDeque::from([(0, None)]),
@@ -105,9 +97,17 @@ impl<H: Hypothesis> SignTest<H> {
         &self.decisions
     }
 
-    /// A test is open (no decision since it started).
-    pub fn is_open(&self) -> bool {
-        self.rival.is_some() || self.pushed == 0
+    /// The rival's evidence leads: its solutions come out while the test
+    /// is open. (A hysteresis on the lead, tried at 4, made it worse on the
+    /// face-diagonal six: there the margin stays within a few units of zero
+    /// and its sign is what carries the information.)
+    fn rival_leads(&self) -> bool {
+        self.rival.is_some() && self.margin < 0.0
+    }
+
+    /// Where the latest test started (the back of `open`).
+    fn started_at(&self) -> u64 {
+        self.open.back().map_or(0, |(start, _)| *start)
     }
 
     fn after_push(&mut self, first: bool) {
@@ -117,12 +117,10 @@ impl<H: Hypothesis> SignTest<H> {
             // The first sample fixed the kept hypothesis's sign arbitrarily:
             // its reflection is the rival.
             self.rival = Some(self.kept.reflected());
-            self.started_at = k;
             return;
         }
         if let Some(rival) = &self.rival {
             self.margin += rival.last_evidence() - self.kept.last_evidence();
-            self.rival_leads = self.margin < 0.0;
             let agreed = match (self.kept.last_rate(), rival.last_rate()) {
                 (Some((a, p)), Some((b, _))) => {
                     let sigma = p.trace().sqrt();
@@ -138,13 +136,12 @@ impl<H: Hypothesis> SignTest<H> {
                 }
                 self.decisions.push(SignDecision {
                     sample: k,
-                    started_at_sample: self.started_at,
+                    started_at_sample: self.started_at(),
                     margin: self.margin.abs(),
                     flipped,
                     agreed,
                 });
                 self.margin = 0.0;
-                self.rival_leads = false;
                 if let Some(last) = self.open.back_mut() {
                     last.1 = Some(k);
                 }
@@ -153,7 +150,6 @@ impl<H: Hypothesis> SignTest<H> {
             let sigma = p.trace().sqrt();
             if w.norm() < REEXAMINE_SIGMAS * sigma {
                 self.rival = Some(self.kept.reflected());
-                self.started_at = k;
                 self.open.push_back((k, None));
             }
         }
@@ -184,13 +180,12 @@ impl<H: Hypothesis> RateStage for SignTest<H> {
 
     fn pop(&mut self) -> Option<RateSolution> {
         let mut s = self.kept.pop()?;
+        let rival_leads = self.rival_leads();
         if let Some(r) = &mut self.rival {
             // Released in lockstep; while the test is open the hypothesis
             // whose evidence leads gives the solution.
             let theirs = r.pop();
-            if self.rival_leads
-                && let Some(t) = theirs
-            {
+            if rival_leads && let Some(t) = theirs {
                 s = t;
             }
         }
@@ -215,7 +210,7 @@ impl<H: Hypothesis> RateStage for SignTest<H> {
     }
 
     fn sign_test_open_since(&self) -> Option<u64> {
-        self.rival.is_some().then_some(self.started_at)
+        self.rival.is_some().then(|| self.started_at())
     }
 }
 

@@ -129,8 +129,7 @@ impl crate::sign::Hypothesis for Direct<crate::Recursive> {
     }
 
     fn last_rate(&self) -> Option<(nalgebra::Vector3<f64>, nalgebra::Matrix3<f64>)> {
-        let (x, p) = self.solver.state()?;
-        Some((x.fixed_rows::<3>(0).into_owned(), p.fixed_view::<3, 3>(0, 0).into_owned()))
+        self.solver.rate_estimate()
     }
 
     fn reflected(&self) -> Self {
@@ -148,8 +147,7 @@ impl crate::sign::Hypothesis for crate::FixedLagSmoother {
     }
 
     fn last_rate(&self) -> Option<(nalgebra::Vector3<f64>, nalgebra::Matrix3<f64>)> {
-        let (x, p) = self.filter().state()?;
-        Some((x.fixed_rows::<3>(0).into_owned(), p.fixed_view::<3, 3>(0, 0).into_owned()))
+        self.filter().rate_estimate()
     }
 
     fn reflected(&self) -> Self {

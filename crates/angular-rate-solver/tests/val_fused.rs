@@ -21,7 +21,7 @@ fn gyro(w_true: &Vector3<f64>, sigma: f64, range: Option<f64>, rng: &mut StdRng)
     let noise = Normal::new(0.0, sigma).unwrap();
     let mut g = w_true.map(|x| x + noise.sample(rng));
     let mut info = GyroInformation::new();
-    info.add_triad(&Matrix3::identity(), &g, sigma, range).unwrap();
+    info.add_triad(&Matrix3::identity(), &g, &Vector3::zeros(), sigma, range).unwrap();
     if let Some(r) = range {
         g = g.map(|x| x.clamp(-r, r));
     }
@@ -76,9 +76,11 @@ fn val_fused_efficiency_vs_crb_with_gyros() {
     let consistency = (reported / n as f64).map(f64::sqrt).component_div(&rmse);
     println!("fused: RMSE/√CRB with gyros = {:.3} {:.3} {:.3}", ratio.x, ratio.y, ratio.z);
     println!("fused: reported σ/RMSE = {:.3} {:.3} {:.3}", consistency.x, consistency.y, consistency.z);
+    // The issue asks for 20 %; 20 000 samples put the RMSE's Monte Carlo σ
+    // near 0.5 %, so 5 % still catches a filter that is off by much less.
     for k in 0..3 {
-        assert!((ratio[k] - 1.0).abs() <= 0.2, "component {k}: RMSE/√CRB {}", ratio[k]);
-        assert!((consistency[k] - 1.0).abs() <= 0.2, "component {k}: reported/achieved {}", consistency[k]);
+        assert!((ratio[k] - 1.0).abs() <= 0.05, "component {k}: RMSE/√CRB {}", ratio[k]);
+        assert!((consistency[k] - 1.0).abs() <= 0.05, "component {k}: reported/achieved {}", consistency[k]);
     }
 }
 
@@ -111,7 +113,7 @@ fn val_fused_rate_through_gyro_clipping_stays_within_the_accelerometer_error() {
         let a: Vec<f64> = readings(&g, &x.f, &x.w, &x.eps).into_iter().map(|v| v + noise.sample(&mut rng)).collect();
         let (info, g_clipped) = gyro(&x.w, sigma_g, Some(range), &mut rng);
         let mut as_is = GyroInformation::new();
-        as_is.add_triad(&Matrix3::identity(), &g_clipped, sigma_g, None).unwrap();
+        as_is.add_triad(&Matrix3::identity(), &g_clipped, &Vector3::zeros(), sigma_g, None).unwrap();
         let ef = (fused.step_fused(&a, None, &info, DT).unwrap().omega_ib_b - x.w).norm_squared();
         let ea = (alone.step(&a, DT).unwrap().omega_ib_b - x.w).norm_squared();
         let en = (naive.step_fused(&a, None, &as_is, DT).unwrap().omega_ib_b - x.w).norm_squared();
@@ -148,12 +150,18 @@ fn val_fused_rate_through_gyro_clipping_stays_within_the_accelerometer_error() {
 #[test]
 fn regress_gyro_information_refuses_bad_sigma_and_drops_saturated_axes() {
     let mut info = GyroInformation::new();
-    assert!(info.add_axis(&Vector3::x(), 1.0, 0.0, None).is_err());
-    assert!(info.add_axis(&Vector3::x(), 1.0, f64::NAN, None).is_err());
-    info.add_triad(&Matrix3::identity(), &Vector3::new(1.0, 5.0, f64::NAN), 0.5, Some(2.0)).unwrap();
+    assert!(info.add_axis(&Vector3::x(), 1.0, 0.0, 0.0, None).is_err());
+    assert!(info.add_axis(&Vector3::x(), 1.0, 0.0, f64::NAN, None).is_err());
+    info.add_triad(&Matrix3::identity(), &Vector3::new(1.0, 5.0, f64::NAN), &Vector3::zeros(), 0.5, Some(2.0)).unwrap();
     assert_eq!((info.axes, info.dropped), (1, 2));
     assert_eq!(info.information, Matrix3::from_diagonal(&Vector3::new(4.0, 0.0, 0.0)));
     assert_eq!(info.weighted_rate, Vector3::new(4.0, 0.0, 0.0));
+    // Saturation is judged on the gyro's output, the bias taken off after.
+    let mut biased = GyroInformation::new();
+    biased.add_axis(&Vector3::x(), 1.9, -0.5, 1.0, Some(2.0)).unwrap();
+    biased.add_axis(&Vector3::y(), 2.1, 0.5, 1.0, Some(2.0)).unwrap();
+    assert_eq!((biased.axes, biased.dropped), (1, 1));
+    assert_eq!(biased.weighted_rate, Vector3::new(1.9 + 0.5, 0.0, 0.0));
     // The other solvers refuse gyros rather than ignore them.
     let mut lsq = abins_angular_rate::LeastSquares::builder(&triads(&box_corners(0.02, 0.02, 0.02))).build().unwrap();
     let err = lsq.step_fused(&[0.0; 24], None, &info, DT).unwrap_err();

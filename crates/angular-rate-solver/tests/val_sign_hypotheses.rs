@@ -78,11 +78,11 @@ fn val_no_gyro_sign_from_a_wrong_guess_on_8_triads() {
             sc.flagged
         );
         assert!(sc.correct >= 0.999, "{what}: {:.3} %", 100.0 * sc.correct);
-        // The wrong guess is recognised and flipped within 0.1 s, and the
-        // samples before that are the ones flagged.
+        // The wrong guess is recognised and flipped within a few samples,
+        // and the samples up to the decision are the ones flagged.
         let first = decisions.first().expect("a decision");
-        assert!(first.flipped && first.sample < 100, "{what}: {first:?}");
-        assert!(sc.flagged as u64 <= first.sample + 1 + 100, "{what}: {} flagged", sc.flagged);
+        assert!(first.flipped && first.sample < 5, "{what}: {first:?}");
+        assert_eq!(sc.flagged as u64, first.sample + 1, "{what}: flagged");
     }
 }
 

@@ -448,8 +448,10 @@ impl StaticPoseDetector {
         if window_full && self.window.len() >= 3 && self.window_is_static() {
             match &mut self.candidate {
                 Some(c) => {
-                    let last = c.last_index;
-                    for s in self.window.iter().filter(|s| s.index > last) {
+                    // The window holds consecutive indices: the new ones
+                    // are its tail, from `last + 1` on.
+                    let from = (c.last_index + 1).saturating_sub(window_start) as usize;
+                    for s in self.window.range(from.min(self.window.len())..) {
                         c.add(s);
                     }
                 }
@@ -828,9 +830,14 @@ impl TriadCalibration {
         self.correction_matrix() * (y_sensor_mps2 - Vector3::from(self.accel_bias_mps2))
     }
 
+    /// The gyro bias `b_g`, sensor axes, rad/s (zero where not calibrated).
+    pub fn gyro_bias(&self) -> Vector3<f64> {
+        self.gyro_bias_rad_s.map_or(Vector3::zeros(), Vector3::from)
+    }
+
     /// `ω − b_g` (unchanged without a gyro bias).
     pub fn correct_gyro(&self, omega_sensor_rad_s: &Vector3<f64>) -> Vector3<f64> {
-        omega_sensor_rad_s - self.gyro_bias_rad_s.map_or(Vector3::zeros(), Vector3::from)
+        omega_sensor_rad_s - self.gyro_bias()
     }
 }
 
@@ -1080,7 +1087,7 @@ impl Calibration {
     pub fn mean_gyro_bias_b(&self, geometry: &ArrayGeometry) -> Vector3<f64> {
         let mut sum = Vector3::zeros();
         for (t, c) in geometry.triads().iter().zip(&self.triads) {
-            sum += t.imu.array_from_sensor * c.gyro_bias_rad_s.map_or(Vector3::zeros(), Vector3::from);
+            sum += t.imu.array_from_sensor * c.gyro_bias();
         }
         sum / geometry.triads().len().max(1) as f64
     }

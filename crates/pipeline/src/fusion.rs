@@ -50,10 +50,7 @@ impl GyroFusion {
             .iter()
             .enumerate()
             .map(|(i, t)| {
-                let bias = calibration
-                    .and_then(|c| c.triads.get(i))
-                    .and_then(|c| c.gyro_bias_rad_s)
-                    .map_or(Vector3::zeros(), Vector3::from);
+                let bias = calibration.and_then(|c| c.triads.get(i)).map_or(Vector3::zeros(), |c| c.gyro_bias());
                 (t.imu.array_from_sensor, bias)
             })
             .collect();
@@ -73,12 +70,8 @@ impl GyroFusion {
     pub(crate) fn information(&self, s: &ArraySample) -> Result<GyroInformation, PipelineError> {
         let mut info = GyroInformation { delay_s: self.delay_s, ..GyroInformation::new() };
         let mut add = |axis: Vector3<f64>, raw: f64, bias: f64| {
-            if self.saturated_at_rad_s.is_some_and(|r| raw.abs() >= r) {
-                info.dropped += 1;
-                return Ok(());
-            }
             let sigma = self.sigma_rad_s.hypot(self.scale_sigma * raw);
-            info.add_axis(&axis, raw - bias, sigma, None)
+            info.add_axis(&axis, raw, bias, sigma, self.saturated_at_rad_s)
         };
         let e = |e| PipelineError::solver("the gyro readings", e);
         if !s.imu_gyros_sensor_rad_s.is_empty() {
@@ -97,26 +90,54 @@ impl GyroFusion {
 }
 
 /// `--gyro-range`: clip every gyro reading of `s` at ±`range_rad_s`, as a
-/// gyro of that range would have output, and judge saturation against it.
-/// The reference rate of an array of IMUs is again the mean of its
-/// (clipped) gyros in the array frame.
+/// gyro of that range would have output, and judge saturation against it:
+/// each IMU's gyro, and the reference gyro, which for a log without one
+/// of its own is again the mean of the (clipped) IMU gyros in the array
+/// frame.
 pub(crate) fn clip_gyros(s: &mut ArraySample, geometry: &ArrayGeometry, range_rad_s: f64) {
     let clip = |w: &mut Vector3<f64>| {
         w.apply(|x| *x = x.clamp(-range_rad_s, range_rad_s));
         w.iter().any(|x| x.abs() >= GYRO_SATURATION_FRACTION * range_rad_s)
     };
-    if s.imu_gyros_sensor_rad_s.is_empty() {
-        if let Some(w) = &mut s.gyro_b_rad_s {
-            s.gyro_saturated |= clip(w);
-        }
-        return;
-    }
     let mut sum = Vector3::zeros();
     for (w, t) in s.imu_gyros_sensor_rad_s.iter_mut().zip(geometry.triads()) {
         s.gyro_saturated |= clip(w);
         sum += t.imu.array_from_sensor * *w;
     }
-    if s.gyro_b_rad_s.is_some() {
+    if s.gyro_b_is_imu_mean && !s.imu_gyros_sensor_rad_s.is_empty() {
         s.gyro_b_rad_s = Some(sum / s.imu_gyros_sensor_rad_s.len() as f64);
+    } else if let Some(w) = &mut s.gyro_b_rad_s {
+        s.gyro_saturated |= clip(w);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clipping_keeps_a_reference_gyro_and_remeans_the_imus() {
+        let geometry = ArrayGeometry::cube_corner_triads(0.03).unwrap();
+        let range = 10.0;
+        let imus = vec![Vector3::new(12.0, -3.0, 0.5); 8];
+        let mut s = ArraySample {
+            gyro_b_rad_s: Some(Vector3::new(-15.0, 4.0, 0.0)),
+            imu_gyros_sensor_rad_s: imus.clone(),
+            ..Default::default()
+        };
+        // A reference gyro of its own: clipped on its own axes.
+        clip_gyros(&mut s, &geometry, range);
+        assert_eq!(s.gyro_b_rad_s, Some(Vector3::new(-10.0, 4.0, 0.0)));
+        assert!(s.gyro_saturated);
+        assert!(s.imu_gyros_sensor_rad_s.iter().all(|w| *w == Vector3::new(10.0, -3.0, 0.5)));
+        // The IMUs' mean (aligned triads): the mean of the clipped gyros.
+        let mut s = ArraySample {
+            gyro_b_rad_s: Some(Vector3::new(12.0, -3.0, 0.5)),
+            imu_gyros_sensor_rad_s: imus,
+            gyro_b_is_imu_mean: true,
+            ..Default::default()
+        };
+        clip_gyros(&mut s, &geometry, range);
+        assert_eq!(s.gyro_b_rad_s, Some(Vector3::new(10.0, -3.0, 0.5)));
     }
 }

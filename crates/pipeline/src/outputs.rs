@@ -530,11 +530,7 @@ impl ReplayFiles {
 /// array axes: the mean over samples of the mean triad vector, what
 /// levelling at rest needs (`abins replay --level`).
 pub fn mean_array_specific_force(files: &ReplayFiles, seconds: f64) -> Result<Vector3<f64>, PipelineError> {
-    if !(seconds > 0.0 && seconds.is_finite()) {
-        return Err(PipelineError::Config(format!(
-            "levelling (--level) needs a positive number of seconds, got {seconds}"
-        )));
-    }
+    crate::initial::check_level_seconds(seconds)?;
     let Log { path, geometry, mut reader, .. } = files.open_log()?;
     let g = geometry.geometry();
     if g.triads().is_empty() {
@@ -682,7 +678,8 @@ mod tests {
         let ned = FrameConvention::Ned;
         assert_eq!(ned.attitude(&q_nb), q_nb);
         assert_eq!((ned.level_frame(), &*ned.body_frame("gyro")), ("odom_ned", "abins_gyro/base_link_frd"));
-        assert_eq!(fc.body_frame("other"), fc.body_frame("other").into_owned());
+        assert_eq!(fc.body_frame("other"), "abins_other/base_link");
+        assert_eq!(ned.body_frame("other"), "abins_other/base_link_frd");
         // Covariance: the y and z signs flip, the variances stay.
         let c = Matrix3::new(1.0, 0.1, 0.2, 0.1, 2.0, 0.3, 0.2, 0.3, 3.0);
         let f = fc.body_covariance(&c);

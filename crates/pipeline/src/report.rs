@@ -480,25 +480,33 @@ impl ReportWriter {
         // Attitude scored by gravity at the static poses.
         if !summary.static_poses.is_empty() {
             let poses = &summary.static_poses;
+            // Finite values only: a chain that lost its attitude must not
+            // cost the run its report.
             let pick = |f: &dyn Fn(&crate::PoseTilt) -> Option<f64>| -> Vec<(f64, f64)> {
-                poses.iter().enumerate().filter_map(|(k, p)| f(p).map(|v| ((k + 1) as f64, v))).collect()
+                poses
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(k, p)| f(p).filter(|v| v.is_finite()).map(|v| ((k + 1) as f64, v)))
+                    .collect()
             };
             let accel =
                 if summary.solver == crate::SolverChoice::Fused { "fused chain" } else { "accelerometric chain" };
-            let mut s = vec![Series { name: accel.into(), points: pick(&|p| Some(p.accel_deg)), mark: Mark::Line }];
-            let gyro = pick(&|p| p.gyro_deg);
-            if !gyro.is_empty() {
-                s.push(Series { name: "gyro chain".into(), points: gyro, mark: Mark::Line });
+            let s: Vec<Series> = [(accel, pick(&|p| Some(p.accel_deg))), ("gyro chain", pick(&|p| p.gyro_deg))]
+                .into_iter()
+                .filter(|(_, points)| !points.is_empty())
+                .map(|(name, points)| Series { name: name.into(), points, mark: Mark::Line })
+                .collect();
+            if !s.is_empty() {
+                let chart = Chart {
+                    title: "Tilt error at the static poses (attitude against the measured gravity)".into(),
+                    x_label: "static pose number".into(),
+                    y_label: "tilt error, °".into(),
+                    log_y: spans_decades(&s),
+                    series: s,
+                    ..Default::default()
+                };
+                chart.write_png(&self.dir.path_of("tilt_error.png"), 1000, 560)?;
             }
-            let chart = Chart {
-                title: "Tilt error at the static poses (attitude against the measured gravity)".into(),
-                x_label: "static pose number".into(),
-                y_label: "tilt error, °".into(),
-                log_y: spans_decades(&s),
-                series: s,
-                ..Default::default()
-            };
-            chart.write_png(&self.dir.path_of("tilt_error.png"), 1000, 560)?;
         }
         let track: Vec<Series> = [(8, "accelerometric"), (9, "gyro-based"), (10, "truth")]
             .iter()

@@ -25,7 +25,7 @@ pub const TIMELINE_STEP_S: f64 = 0.01;
 /// The tilt errors at one static pose.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct PoseTilt {
-    /// First and last sample of the pose, s.
+    /// First sample of the pose, s.
     pub start_s: f64,
     /// Last sample of the pose, s.
     pub end_s: f64,
@@ -74,7 +74,7 @@ impl TiltScore {
         let mut detector =
             StaticPoseDetector::try_new(StaticDetectorConfig::default(), geometry.triads().len()).map_err(err())?;
         if let Some(c) = calibration {
-            let biases = c.triads.iter().map(|t| t.gyro_bias_rad_s.map_or(Vector3::zeros(), Vector3::from)).collect();
+            let biases = c.triads.iter().map(|t| t.gyro_bias()).collect();
             detector = detector.with_gyro_bias(biases).map_err(err())?;
         }
         Ok(Some(TiltScore { detector, running: Totals::default(), timeline: VecDeque::new(), poses: Vec::new() }))
@@ -91,7 +91,9 @@ impl TiltScore {
     ) -> Result<(), PipelineError> {
         let r = &mut self.running;
         r.time_s = s.time_s;
-        r.f += f_o_b.normalize();
+        // (A zero specific force, free fall, has no direction: it adds
+        // nothing rather than NaN to every later pose's sum.)
+        r.f += f_o_b.try_normalize(0.0).unwrap_or_else(Vector3::zeros);
         r.up_accel += up_b(accel);
         if let Some(g) = gyro {
             r.up_gyro += up_b(g);

@@ -45,7 +45,7 @@ mod op {
 }
 
 /// Uncompressed bytes after which a chunk is closed. 4 MiB: replay with
-/// `-o` of 200 000 samples took 1.47 s (median of 4) against 1.82 s with
+/// `-o` of 200 000 samples (display topics at 100 Hz) took 1.47 s (median of 4) against 1.82 s with
 /// 1 MiB chunks (a frame's set-up per call) and no less with 8 MiB; the
 /// files differ by 0.2 %.
 const CHUNK_BYTES: usize = 1 << 22;
@@ -181,11 +181,11 @@ impl Chunk {
 
 /// What the caller's thread sends the writer thread.
 enum Job {
-    /// Records written as they are to the data section; `metadata` names
-    /// a Metadata record among them, for the metadata index.
-    Records {
-        bytes: Vec<u8>,
-        metadata: Option<String>,
+    /// A Metadata record written as it is to the data section, and its
+    /// name for the metadata index.
+    Metadata {
+        record: Vec<u8>,
+        name: String,
     },
     Chunk(Chunk),
     /// Close the data section and write the summary and footer.
@@ -243,7 +243,7 @@ impl ChunkedFile {
 
     /// A Metadata record (never inside a chunk).
     pub(crate) fn metadata(&mut self, name: &str, record: Vec<u8>) -> std::io::Result<()> {
-        self.send(Job::Records { bytes: record, metadata: Some(name.to_owned()) })
+        self.send(Job::Metadata { record, name: name.to_owned() })
     }
 
     /// A Message record whose data `write` serializes (CDR).
@@ -318,8 +318,9 @@ impl ChunkedFile {
 
 impl Drop for ChunkedFile {
     fn drop(&mut self) {
-        // Unfinished: the thread sees the channel close and drops the
-        // file, which removes itself.
+        // Unfinished: the thread works through what is queued (a few
+        // chunks at most), sees the channel close and drops the file, which
+        // removes itself.
         drop(self.jobs.take());
         if let Some(t) = self.thread.take() {
             let _ = t.join();
@@ -364,16 +365,14 @@ fn write_file(file: AtomicFile, header: &[u8], level: i32, jobs: Receiver<Job>) 
     let mut metadata = 0u32;
     for job in jobs {
         match job {
-            Job::Records { bytes, metadata: name } => {
-                if let Some(name) = name {
-                    metadata_indexes.record(op::METADATA_INDEX, |b| {
-                        b.u64(data.at);
-                        b.u64(bytes.len() as u64);
-                        b.string(&name);
-                    });
-                    metadata += 1;
-                }
-                data.put(&bytes)?;
+            Job::Metadata { record, name } => {
+                metadata_indexes.record(op::METADATA_INDEX, |b| {
+                    b.u64(data.at);
+                    b.u64(record.len() as u64);
+                    b.string(&name);
+                });
+                metadata += 1;
+                data.put(&record)?;
             }
             Job::Chunk(chunk) => {
                 chunk_indexes.extend_from_slice(&write_chunk(&mut data, &mut compressor, &chunk)?);

@@ -432,6 +432,7 @@ impl State {
             None
         };
         out.gyro_saturated = g.gyro_saturated;
+        out.gyro_b_is_imu_mean = !self.has_reference && g.imu_gyro_count > 0;
         out.imu_gyros_sensor_rad_s.clear();
         out.imu_gyros_sensor_rad_s.extend_from_slice(&g.imu_gyros);
     }
@@ -868,6 +869,7 @@ mod tests {
             gyro_b_rad_s: None,
             gyro_saturated: true,
             imu_gyros_sensor_rad_s: vec![Vector3::zeros(); 9],
+            gyro_b_is_imu_mean: false,
         };
         let mut k = 0;
         while r.next_sample_into(&mut s).unwrap() {

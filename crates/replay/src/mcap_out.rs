@@ -32,8 +32,9 @@ impl<M> ChannelId<M> {
     }
 }
 
-/// Render an error with its chain of causes (mcap's own messages are terse).
-pub(crate) fn error_chain(e: &dyn std::error::Error) -> String {
+/// Render an error with its chain of causes, joined by ": " as the CLI's
+/// `abins: error: ...` line does (mcap's own messages are terse).
+pub fn error_chain(e: &dyn std::error::Error) -> String {
     let mut s = e.to_string();
     let mut cause = e.source();
     while let Some(c) = cause {
@@ -53,7 +54,7 @@ pub(crate) fn error_chain(e: &dyn std::error::Error) -> String {
 /// chunk (4 MiB); full chunks go to a writer thread that compresses them (zstd
 /// level [`ZSTD_LEVEL`]) and writes them with their message indexes, so
 /// a replay keeps one core for its chain and one for its output
-/// (`src/mcap_chunks.rs` has the record layout).
+/// (this crate's `mcap_chunks.rs` has the record layout).
 pub struct McapOut {
     final_path: PathBuf,
     file: Option<ChunkedFile>,
@@ -71,7 +72,7 @@ impl std::fmt::Debug for McapOut {
 }
 
 /// zstd level of every chunk (see [`McapOut::create`]). On a replay output
-/// (200 000 samples, 224 MiB of records) levels −10, −4 and −1 took as long
+/// (200 000 samples, the display topics at 100 Hz: 224 MiB of records) levels −10, −4 and −1 took as long
 /// end to end (the chain's thread is the slower one) and made the file 11,
 /// 10 and 1.5 % larger; level 3 was 25 % slower for 1 % less.
 pub const ZSTD_LEVEL: i32 = 1;

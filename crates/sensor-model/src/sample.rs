@@ -28,6 +28,9 @@ pub struct ArraySample {
     /// Each IMU's own gyro reading in its sensor frame, rad/s, in triad
     /// order; empty for sources without per-IMU gyros.
     pub imu_gyros_sensor_rad_s: Vec<Vector3<f64>>,
+    /// `gyro_b_rad_s` is the mean of `imu_gyros_sensor_rad_s` rotated into
+    /// the array frame (the log has no reference gyro of its own).
+    pub gyro_b_is_imu_mean: bool,
 }
 
 impl ArraySample {
