@@ -160,6 +160,31 @@ fn regress_strapdown_bad_input_names_file_and_line_and_leaves_no_output() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A bad record anywhere in the log fails the run, wherever it falls in the
+/// reading thread's batches of 4096: at the first record, at the first of
+/// a later batch (once read as the end of the log, committing 4096 rows
+/// with exit 0), and inside one.
+#[test]
+fn regress_strapdown_bad_record_at_a_batch_boundary_fails_the_run() {
+    let dir = scratch("strapdown-batch");
+    for bad in [0usize, 4096, 4000, 8192] {
+        let imu = dir.join(format!("bad{bad}.csv"));
+        let mut text = String::from("time,gyro_x,gyro_y,gyro_z,accel_x,accel_y,accel_z\n");
+        for k in 0..10_000 {
+            let gx = if k == bad { "nan" } else { "0" };
+            text.push_str(&format!("{},{gx},0,0,0,0,-9.8\n", k as f64 * 0.01));
+        }
+        write(&imu, &text);
+        let nav = dir.join(format!("nav{bad}.csv"));
+        let o = abins(&["strapdown", imu.to_str().unwrap(), "-o", nav.to_str().unwrap(), "--lat", "10", "--lon", "20"]);
+        let err = stderr(&o);
+        assert!(!o.status.success(), "bad record {bad}: the run succeeded");
+        assert!(err.contains(&format!("line {}", bad + 2)) && err.contains("gyro_x"), "bad record {bad}: {err}");
+        assert!(!nav.exists(), "bad record {bad}: output committed");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// The same IMU data as a CSV (times printed to the nanosecond) and as a
 /// ROS 2 MCAP `sensor_msgs/Imu` topic: `abins strapdown` gives the same
 /// navigation CSV to the last byte, and an MCAP output whose odometry and

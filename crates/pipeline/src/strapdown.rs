@@ -107,12 +107,24 @@ type Batch = Vec<(ImuRecord, i64)>;
 /// Records per batch handed from the reading thread to the integrating one.
 const READ_AHEAD_BATCH: usize = 4096;
 
+/// What the reading thread hands over, in file order.
+enum Read {
+    /// Records (never empty).
+    Batch(Batch),
+    /// The log failed here (after the records before it).
+    Failed(PipelineError),
+    /// The log ended.
+    End,
+}
+
 /// An [`ImuLog`] read on its own thread, in batches: parsing the input and
 /// integrating and formatting the output each keep one core busy. Records
-/// and errors arrive in file order; dropped early, the thread stops at its
-/// next batch.
+/// and errors arrive in file order, and the end of the log is said
+/// explicitly: a thread that stops without saying so (a panic) is an
+/// error, never a short log. Dropped early, the thread stops at its next
+/// batch.
 struct ReadAhead {
-    batches: Option<std::sync::mpsc::Receiver<Result<Batch, PipelineError>>>,
+    batches: Option<std::sync::mpsc::Receiver<Read>>,
     batch: std::vec::IntoIter<(ImuRecord, i64)>,
     thread: Option<std::thread::JoinHandle<()>>,
 }
@@ -125,25 +137,21 @@ impl ReadAhead {
             .spawn(move || {
                 loop {
                     let mut batch = Vec::with_capacity(READ_AHEAD_BATCH);
-                    let failed = loop {
+                    let last = loop {
                         if batch.len() == READ_AHEAD_BATCH {
                             break None;
                         }
                         match log.next_record() {
                             Ok(Some(r)) => batch.push(r),
-                            Ok(None) => break None,
-                            Err(e) => break Some(e),
+                            Ok(None) => break Some(Read::End),
+                            Err(e) => break Some(Read::Failed(e)),
                         }
                     };
-                    let last = batch.len() < READ_AHEAD_BATCH;
-                    if tx.send(Ok(batch)).is_err() {
+                    if !batch.is_empty() && tx.send(Read::Batch(batch)).is_err() {
                         return;
                     }
-                    if let Some(e) = failed {
-                        let _ = tx.send(Err(e));
-                        return;
-                    }
-                    if last {
+                    if let Some(last) = last {
+                        let _ = tx.send(last);
                         return;
                     }
                 }
@@ -158,10 +166,25 @@ impl ReadAhead {
             if let Some(r) = self.batch.next() {
                 return Ok(Some(r));
             }
-            match self.batches.as_ref().map(|b| b.recv()) {
-                Some(Ok(Ok(batch))) if !batch.is_empty() => self.batch = batch.into_iter(),
-                Some(Ok(Err(e))) => return Err(e),
-                _ => return Ok(None),
+            let Some(batches) = self.batches.as_ref() else {
+                return Ok(None);
+            };
+            match batches.recv() {
+                Ok(Read::Batch(batch)) => self.batch = batch.into_iter(),
+                Ok(Read::Failed(e)) => {
+                    self.batches = None;
+                    return Err(e);
+                }
+                Ok(Read::End) => {
+                    self.batches = None;
+                    return Ok(None);
+                }
+                Err(_) => {
+                    self.batches = None;
+                    return Err(PipelineError::Data(
+                        "the IMU reading thread stopped before the end of the log (it panicked)".into(),
+                    ));
+                }
             }
         }
     }
@@ -288,8 +311,9 @@ impl WriteBehind {
 
 impl Drop for WriteBehind {
     fn drop(&mut self) {
-        // Unfinished: the writer ends with the channel and its file, never
-        // committed, removes itself.
+        // Unfinished: the writer formats what is queued (a few batches at
+        // most), ends with the channel, and its file, never committed,
+        // removes itself.
         drop(self.batches.take());
         if let Some(t) = self.thread.take() {
             let _ = t.join();
@@ -392,11 +416,7 @@ pub fn strapdown_log(run: &StrapdownRun, mut progress: impl FnMut(u64)) -> Resul
 /// axes): what levelling at rest needs. Increments are divided by the time
 /// they cover; the first increment (unknown interval) is skipped.
 pub fn mean_specific_force(path: &Path, topic: Option<&str>, seconds: f64) -> Result<Vector3<f64>, PipelineError> {
-    if !(seconds > 0.0 && seconds.is_finite()) {
-        return Err(PipelineError::Config(format!(
-            "levelling (--level) needs a positive number of seconds, got {seconds}"
-        )));
-    }
+    crate::initial::check_level_seconds(seconds)?;
     let mut log = ImuLog::open(path, topic)?;
     let mut sum = Vector3::zeros();
     let mut weight = 0.0;
