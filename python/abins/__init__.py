@@ -21,12 +21,14 @@ output: lat, lon, roll, pitch, heading).
 
 import json
 import math
+import numbers
 import warnings
 from typing import Any, Dict, NamedTuple, Optional
 
 import numpy as np
 
 from ._abins import (
+    DEFAULT_DISPLAY_RATE_HZ,
     NAV_COLUMNS,
     TIMESERIES_COLUMNS,
     AbinsError,
@@ -51,10 +53,6 @@ __all__ = [
     "required_accuracy", "strapdown", "replay", "ReplayResult", "read_log", "simulate",
     "TIMESERIES_COLUMNS", "NAV_COLUMNS", "__version__",
 ]
-
-# The first sample's interval when only stamps are given (the replay's).
-FIRST_SAMPLE_DT_S = 1e-3
-
 
 def _options_json(options: Dict[str, Any]) -> str:
     try:
@@ -81,8 +79,11 @@ def solve(geometry: Geometry, readings, dt_s: Optional[float] = None, *, stamp_n
     recursive estimator for arrays of IMUs, least squares otherwise),
     `reading_sigma_mps2`, `smooth`, `smooth_lag_samples`, `tuning`
     (`{"angular_accel_noise": ..., "rate_noise": ..., "iterations": ...}`),
-    `no_gyro`. A `calibration` supplies its estimator settings and
-    per-element noise (its corrections are not applied to `readings`).
+    `no_gyro` ("fused" needs the gyros: use `replay`). A `calibration`
+    supplies what the replay's solver takes from it: its estimator
+    settings, per-element noise and element positions; its reading
+    corrections are not applied to `readings` and its clock model is not
+    used (the replay does both).
 
     Returns a dict of numpy arrays: `omega_ib_b_rad_s` (N, 3),
     `epsilon_b_rad_s2` (N, 3, NaN where not observed), `f_o_b_mps2` (N, 3),
@@ -98,7 +99,7 @@ def solve(geometry: Geometry, readings, dt_s: Optional[float] = None, *, stamp_n
     if (dt_s is None) == (stamp_ns is None):
         raise ConfigError("give exactly one of dt_s (uniform interval, s) and stamp_ns (N stamps, ns)")
     if dt_s is not None:
-        if not (isinstance(dt_s, (int, float)) and math.isfinite(dt_s) and dt_s > 0):
+        if isinstance(dt_s, bool) or not isinstance(dt_s, numbers.Real) or not (math.isfinite(dt_s) and dt_s > 0):
             raise ConfigError(f"dt_s must be a positive number of seconds, got {dt_s!r}")
         step = int(round(dt_s * 1e9))
         stamps = np.arange(n, dtype=np.int64) * step
@@ -194,22 +195,24 @@ def _path_of(x, what):
         return None
     if isinstance(x, (Geometry, Calibration)):
         if x.path is None:
-            raise ConfigError(f"{what}: replay reads the log's topics from a geometry file; this one was built "
-                              "from arrays (write a geometry TOML or use Geometry.from_toml)")
+            raise ConfigError(f"{what}: replay reads the log's topics from a geometry file; this one was not read "
+                              "from one (give a geometry TOML, or none for an MCAP that embeds its own)")
         return str(x.path)
     return str(x)
 
 
 def replay(path, geometry=None, calibration=None, *, out=None, report=None, lat=None, lon=None,
            alt=None, roll=None, pitch=None, heading=None, vn=None, ve=None, vd=None,
-           level: Optional[float] = None, frame_convention: str = "enu", as_frame: Optional[bool] = None,
-           quiet: bool = False, **options) -> ReplayResult:
+           level: Optional[float] = None, frame_convention: str = "enu", output_rate_hz: Optional[float] = None,
+           display_rate_hz: float = DEFAULT_DISPLAY_RATE_HZ, as_frame: Optional[bool] = None, quiet: bool = False,
+           **options) -> ReplayResult:
     """`abins replay` on the array log `path` (MCAP or CSV).
 
     `geometry`, `calibration`: paths (or a `Geometry`/`Calibration` read
     from a file); the geometry is optional for an MCAP that embeds one.
     `out` (MCAP) and `report` (directory): written exactly as the CLI's `-o`
-    and `--report`. The initial state as the CLI's flags (degrees, m, m/s;
+    and `--report`, with its `--frame-convention`, `--output-rate` and
+    `--display-rate` (0: every sample). The initial state as the CLI's flags (degrees, m, m/s;
     without lat/lon a flat-Earth lab frame, with a simulated log's truth
     when nothing is given); `level`: seconds at rest to level roll and pitch
     from. `options`: any `ReplayConfig` field (`solver`, `reading_sigma_mps2`,
@@ -227,7 +230,8 @@ def replay(path, geometry=None, calibration=None, *, out=None, report=None, lat=
     rows, summary_json, notes = _abins.replay_arrays(
         str(path), _path_of(geometry, "geometry"), _path_of(calibration, "calibration"),
         None if out is None else str(out), None if report is None else str(report),
-        initial, None if level is None else float(level), frame_convention, _options_json(options))
+        initial, None if level is None else float(level), frame_convention,
+        None if output_rate_hz is None else float(output_rate_hz), float(display_rate_hz), _options_json(options))
     if not quiet:
         for note in notes:
             warnings.warn(note, stacklevel=2)

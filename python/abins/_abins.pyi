@@ -1,5 +1,6 @@
 # Type stubs of the compiled core (see abins/__init__.py for the documented API).
 from os import PathLike
+from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
@@ -8,6 +9,7 @@ import numpy.typing as npt
 _Path = Union[str, PathLike]
 _F64 = npt.NDArray[np.float64]
 
+DEFAULT_DISPLAY_RATE_HZ: float
 NAV_COLUMNS: List[str]
 TIMESERIES_COLUMNS: List[str]
 __version__: str
@@ -34,7 +36,7 @@ class Geometry:
     @property
     def triad_rotations(self) -> _F64: ...
     @property
-    def path(self) -> Optional[str]: ...
+    def path(self) -> Optional[Path]: ...
     def __len__(self) -> int: ...
 
 class Calibration:
@@ -44,7 +46,7 @@ class Calibration:
     @property
     def accel_delay_s(self) -> float: ...
     @property
-    def path(self) -> str: ...
+    def path(self) -> Path: ...
 
 def solve(geometry: Geometry, readings: _F64, stamp_ns: npt.NDArray[np.int64], first_dt_s: Optional[float],
           initial_rate: Optional[Sequence[float]], calibration: Optional[Calibration], covariance: bool,
@@ -59,7 +61,8 @@ def strapdown_arrays(time_s: _F64, a: _F64, b: _F64, increments: bool, initial: 
                      rate_algorithm: str, increment_algorithm: str) -> _F64: ...
 def replay_arrays(path: _Path, geometry: Optional[_Path], calibration: Optional[_Path], out: Optional[_Path],
                   report: Optional[_Path], initial: Sequence[Optional[float]], level_s: Optional[float],
-                  frame_convention: str, options_json: str) -> Tuple[_F64, str, List[str]]: ...
+                  frame_convention: str, output_rate_hz: Optional[float], display_rate_hz: float,
+                  options_json: str) -> Tuple[_F64, str, List[str]]: ...
 def read_log(path: _Path, geometry: Optional[_Path] = ...) -> Dict[str, Any]: ...
 def simulate(path: _Path, scenario: str, geometry: _Path, *, rate_hz: float = ..., errors: str = ...,
              gyro_errors: str = ..., seed: int = ..., truth: bool = ...) -> int: ...

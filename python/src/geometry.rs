@@ -169,7 +169,8 @@ impl Calibration {
         py.import("json")?.call_method1("loads", (text,))
     }
 
-    /// The gyros' delay after the accelerometers, s (0 when not calibrated).
+    /// How far the accelerometers' samples lag the gyros', s (0 when not
+    /// calibrated; the file's `accel_delay_s`).
     #[getter]
     fn accel_delay_s(&self) -> f64 {
         self.inner.accel_delay_s.unwrap_or(0.0)

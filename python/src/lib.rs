@@ -43,17 +43,9 @@ create_exception!(
     "The data cannot be processed: a solver or a chain failed on it (names the time or sample)."
 );
 
-/// The message the CLI prints for `e` (after `abins: error: `): the error
-/// and its sources, joined by ": " as anyhow's `{:#}` does.
+/// The message the CLI prints for `e` (after `abins: error: `).
 pub(crate) fn message(e: &(dyn std::error::Error + 'static)) -> String {
-    let mut out = e.to_string();
-    let mut source = e.source();
-    while let Some(s) = source {
-        out.push_str(": ");
-        out.push_str(&s.to_string());
-        source = s.source();
-    }
-    out
+    abins_replay::error_chain(e)
 }
 
 /// A pipeline error as the Python exception of its kind.
@@ -92,6 +84,7 @@ fn _abins(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(replay::read_log, m)?)?;
     m.add_function(wrap_pyfunction!(replay::simulate, m)?)?;
     m.add("TIMESERIES_COLUMNS", abins_pipeline::TIMESERIES_COLUMNS.to_vec())?;
+    m.add("DEFAULT_DISPLAY_RATE_HZ", abins_pipeline::DEFAULT_DISPLAY_RATE_HZ)?;
     m.add("NAV_COLUMNS", abins_replay::NAV_HEADER.split(',').collect::<Vec<_>>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

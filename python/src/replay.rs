@@ -4,8 +4,8 @@ use crate::arrays::matrix;
 use crate::{InputError, py_err};
 use abins_navigation::{EarthModel, STANDARD_GRAVITY_MPS2};
 use abins_pipeline::{
-    DEFAULT_DISPLAY_RATE_HZ, FrameConvention, Initial, OutputOptions, PipelineError, ReplayFiles, Solved,
-    TIMESERIES_COLUMNS, mean_array_specific_force, replay_log_into, timeseries_values,
+    FrameConvention, InitialValues, LAB_FRAME_NOTE, OutputOptions, PipelineError, ReplayFiles, Solved,
+    TIMESERIES_COLUMNS, replay_log_into, replay_start, timeseries_values,
 };
 use abins_sensor_model::{ArraySample, SampleSource};
 use nalgebra::Vector3;
@@ -19,81 +19,16 @@ use std::path::PathBuf;
 /// CLI's flags are.
 type InitialArgs = [Option<f64>; 9];
 
-/// The CLI's initial-state rules (`abins replay`): nothing given and a
-/// truth embedded: the truth's; else the values given, lat and lon
-/// required unless both are absent (a flat-Earth lab frame at the start).
-fn initial_of(
-    given: &InitialArgs,
-    level_s: Option<f64>,
-    files: &ReplayFiles,
-    has_truth: bool,
-    earth: &mut EarthModel,
-    notes: &mut Vec<String>,
-) -> Result<Option<abins_navigation::NavState>, PipelineError> {
-    if given.iter().all(Option::is_none) && has_truth {
-        return Ok(None);
-    }
-    let [lat, lon, alt, roll, pitch, heading, vn, ve, vd] = *given;
-    for (v, name) in given.iter().zip(["lat", "lon", "alt", "roll", "pitch", "heading", "vn", "ve", "vd"]) {
-        if let Some(x) = v
-            && !x.is_finite()
-        {
-            return Err(PipelineError::Config(format!("initial {name} is not finite: {x}")));
-        }
-    }
-    let lab = lat.is_none() && lon.is_none();
-    let (lat_deg, lon_deg) = if lab {
-        (0.0, 0.0)
-    } else {
-        let need = |v: Option<f64>, name: &str| {
-            v.ok_or_else(|| PipelineError::Config(format!("initial {name} is required (lat= and lon= together)")))
-        };
-        let lat_deg = need(lat, "lat")?;
-        if lat_deg.abs() >= 90.0 {
-            return Err(PipelineError::Config(format!("initial latitude {lat_deg} deg is outside (-90, 90)")));
-        }
-        (lat_deg, need(lon, "lon")?)
-    };
-    let z = |x: Option<f64>| x.unwrap_or(0.0);
-    let mut initial = Initial {
-        lat_deg,
-        lon_deg,
-        alt_m: z(alt),
-        roll_deg: roll,
-        pitch_deg: pitch,
-        heading_deg: z(heading),
-        v_n: Vector3::new(z(vn), z(ve), z(vd)),
-    };
-    if let Some(s) = level_s.filter(|_| roll.is_none() || pitch.is_none()) {
-        let f = mean_array_specific_force(files, s)?;
-        if let Some((r, p)) = initial.level(&files.input.display().to_string(), &f)? {
-            notes.push(format!(
-                "levelled from the first {s} s: roll {:.4} deg, pitch {:.4} deg",
-                r.to_degrees(),
-                p.to_degrees()
-            ));
-        }
-    }
-    if lab {
-        notes.push(
-            "no lat/lon: navigating in a flat-Earth lab frame at the start point (positions are metres from it; \
-             rate and attitude are unaffected)"
-                .into(),
-        );
-        let g = match earth {
-            EarthModel::FlatLocal { gravity_mps2 } => *gravity_mps2,
-            _ => STANDARD_GRAVITY_MPS2,
-        };
-        *earth = EarthModel::FlatLocal { gravity_mps2: g };
-    }
-    Ok(Some(initial.state(0.0)))
+fn values_of(given: &InitialArgs) -> InitialValues {
+    let [lat_deg, lon_deg, alt_m, roll_deg, pitch_deg, heading_deg, vn_mps, ve_mps, vd_mps] = *given;
+    InitialValues { lat_deg, lon_deg, alt_m, roll_deg, pitch_deg, heading_deg, vn_mps, ve_mps, vd_mps }
 }
 
 /// The core of `abins.replay`: returns (rows (N, 24) in `TIMESERIES_COLUMNS`
 /// order, summary JSON, notes); `out` and `report` are written as the CLI
 /// writes them.
 #[pyfunction]
-#[pyo3(signature = (path, geometry, calibration, out, report, initial, level_s, frame_convention, options_json))]
+#[pyo3(signature = (path, geometry, calibration, out, report, initial, level_s, frame_convention, output_rate_hz, display_rate_hz, options_json))]
 #[allow(clippy::too_many_arguments)]
 pub fn replay_arrays<'py>(
     py: Python<'py>,
@@ -105,6 +40,8 @@ pub fn replay_arrays<'py>(
     initial: InitialArgs,
     level_s: Option<f64>,
     frame_convention: &str,
+    output_rate_hz: Option<f64>,
+    display_rate_hz: f64,
     options_json: &str,
 ) -> PyResult<(Bound<'py, numpy::PyArray2<f64>>, String, Vec<String>)> {
     let mut config = crate::solve::config(options_json)?;
@@ -121,23 +58,43 @@ pub fn replay_arrays<'py>(
         calibration,
         out,
         report,
+        // As the CLI's --output-rate and --display-rate (0: every sample).
         output: OutputOptions {
             frame_convention,
-            output_rate_hz: None,
-            display_rate_hz: Some(DEFAULT_DISPLAY_RATE_HZ),
+            output_rate_hz,
+            display_rate_hz: (display_rate_hz != 0.0).then_some(display_rate_hz),
         },
     };
     let input = path.display().to_string();
     let run = py.detach(|| -> Result<(Vec<f64>, String, Vec<String>), PipelineError> {
         let log = files.open_log()?;
         let mut notes = Vec::new();
-        let start = initial_of(&initial, level_s, &files, log.truth.is_some(), &mut config.earth, &mut notes)?;
+        let start = replay_start(&values_of(&initial), level_s, &files, log.truth.is_some())?;
+        if let (Some((r, p)), Some(s)) = (start.levelled, level_s) {
+            notes.push(format!(
+                "levelled from the first {s} s: roll {:.4} deg, pitch {:.4} deg",
+                r.to_degrees(),
+                p.to_degrees()
+            ));
+        }
+        if start.initial.is_none() && level_s.is_some() {
+            notes.push("note: level ignored: the initial state is the log's truth (give one to level it)".into());
+        }
+        if start.lab {
+            notes.push(format!("note: {LAB_FRAME_NOTE}"));
+            // The CLI's --gravity-mps2: here the flat Earth's own, if given.
+            let gravity_mps2 = match config.earth {
+                EarthModel::FlatLocal { gravity_mps2 } => gravity_mps2,
+                _ => STANDARD_GRAVITY_MPS2,
+            };
+            config.earth = EarthModel::FlatLocal { gravity_mps2 };
+        }
         let mut rows = Vec::new();
         let mut collect = |s: &Solved<'_>| {
             rows.extend_from_slice(&timeseries_values(s));
             Ok(())
         };
-        let summary = replay_log_into(&config, &files, log, start, &[], |_| {}, &mut collect)?;
+        let summary = replay_log_into(&config, &files, log, start.initial, &[], |_| {}, &mut collect)?;
         let json = serde_json::to_string(&summary).map_err(|e| PipelineError::Data(format!("summary: {e}")))?;
         notes.extend(summary.warnings.iter().map(|w| format!("warning: {w}")));
         Ok((rows, json, notes))
@@ -223,6 +180,7 @@ pub fn simulate(
     };
     let (accel, _) = preset(errors)?;
     let (_, gyro) = preset(gyro_errors)?;
+    abins_replay::refuse_clobbering(&[geometry.as_path()], &[path.as_path()], &[]).map_err(crate::input_err)?;
     let geometry = abins_replay::GeometryFile::load(&geometry).map_err(crate::input_err)?;
     let spec = abins_pipeline::SimulationSpec {
         scenario: &scenario,

@@ -6,7 +6,7 @@ use crate::geometry::{Calibration, Geometry};
 use crate::{ConfigError, DataError, py_err};
 use abins_angular_rate::RateSolution;
 use abins_pipeline::replay::EstimatorUsed;
-use abins_pipeline::{FIRST_SAMPLE_DT_S, ReplayConfig, build_rate_stage, run_stage};
+use abins_pipeline::{FIRST_SAMPLE_DT_S, ReplayConfig, SolverChoice, build_rate_stage, run_stage};
 use nalgebra::Vector3;
 use numpy::{PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
@@ -85,11 +85,26 @@ pub fn solve<'py>(
         )));
     }
     let config = config(options_json)?;
+    if config.solver == Some(SolverChoice::Fused) {
+        return Err(ConfigError::new_err(
+            "solver \"fused\" needs the gyros: use abins.replay(..., solver=\"fused\") on the log",
+        ));
+    }
     let used = EstimatorUsed::resolve(&config, &geometry.inner, calibration.map(|c| &c.inner)).map_err(py_err)?;
-    let prior = initial_rate.map(Vector3::from);
+    // As the replay: the calibration's element positions are the solver's
+    // geometry; with no_gyro nothing anchors the sign (the closed form
+    // keeps its own cue).
+    let refined = match calibration {
+        Some(c) => Some(c.inner.refined_geometry(&geometry.inner).map_err(|e| {
+            ConfigError::new_err(format!("the calibration's element positions: {}", crate::message(&e)))
+        })?),
+        None => None,
+    };
+    let g = refined.as_ref().unwrap_or(&geometry.inner);
+    let prior = initial_rate.map(Vector3::from).filter(|_| !config.no_gyro);
+    let sign_test = config.no_gyro && used.solver != SolverChoice::ClosedForm;
     let first_dt = first_dt_s.unwrap_or(FIRST_SAMPLE_DT_S);
     let data: &[f64] = &data;
-    let g = &geometry.inner;
     let out = py
         .detach(|| -> Result<Solved, abins_pipeline::PipelineError> {
             let mut stage = build_rate_stage(
@@ -100,7 +115,7 @@ pub fn solve<'py>(
                 used.tuning(),
                 used.smoother_lag_samples,
                 None,
-                config.no_gyro && prior.is_none(),
+                sign_test,
             )?;
             let mut out = Solved::with_capacity(n, covariance);
             let samples = (0..n).map(|k| (stamps[k] as f64 * 1e-9, stamps[k], &data[k * n_el..(k + 1) * n_el], None));
@@ -148,7 +163,7 @@ pub fn crb<'py>(
 
 /// The paper's error analysis (SPEC §4–5) for six radial accelerometers at
 /// radius `rho_m`: what `abins bounds --format csv` prints, section by
-/// section, as arrays with the CLI's column names.
+/// section, as arrays in the CLI's column order.
 #[pyfunction]
 #[pyo3(signature = (rho_m, delta_a_mps2=None, omega_star_dps=None, specific_force_mps2=None, angular_accel_rad_s2=0.0))]
 pub fn bounds<'py>(

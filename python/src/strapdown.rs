@@ -4,7 +4,7 @@ use crate::arrays::{matrix, rows};
 use crate::{ConfigError, py_err};
 use abins_attitude::{IncrementAlgorithm, IncrementSample, RateAlgorithm, RateSample};
 use abins_navigation::{EarthModel, ImuInput};
-use abins_pipeline::Initial;
+use abins_pipeline::InitialValues;
 use abins_pipeline::strapdown::ImuChain;
 use abins_replay::{ImuRecord, nav_row};
 use nalgebra::Vector3;
@@ -64,24 +64,19 @@ pub fn strapdown_arrays<'py>(
             })?;
         ImuInput::Rates(r)
     };
-    let [lat_deg, lon_deg, alt_m, vn, ve, vd, roll, pitch, heading] = initial;
-    if let Some(bad) = initial.iter().position(|x| !x.is_finite()) {
-        let names = ["lat", "lon", "alt", "VN", "VE", "VD", "roll", "pitch", "heading"];
-        return Err(ConfigError::new_err(format!("initial {} is not finite: {}", names[bad], initial[bad])));
-    }
-    if lat_deg.abs() >= 90.0 {
-        return Err(ConfigError::new_err(format!("initial latitude {lat_deg} deg is outside (-90, 90)")));
-    }
-    let start = Initial {
-        lat_deg,
-        lon_deg,
-        alt_m,
-        roll_deg: Some(roll),
-        pitch_deg: Some(pitch),
+    let [lat, lon, alt, vn, ve, vd, roll, pitch, heading] = initial.map(Some);
+    let values = InitialValues {
+        lat_deg: lat,
+        lon_deg: lon,
+        alt_m: alt,
+        roll_deg: roll,
+        pitch_deg: pitch,
         heading_deg: heading,
-        v_n: Vector3::new(vn, ve, vd),
-    }
-    .state(0.0);
+        vn_mps: vn,
+        ve_mps: ve,
+        vd_mps: vd,
+    };
+    let start = values.resolve(false).map_err(py_err)?.0.state(0.0);
     let (a, b): (&[f64], &[f64]) = (&a, &b);
     let out = py
         .detach(|| -> Result<Vec<f64>, abins_pipeline::PipelineError> {

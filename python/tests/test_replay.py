@@ -4,10 +4,14 @@ import csv
 import json
 import math
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 import abins
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def read_timeseries(path):
@@ -39,9 +43,14 @@ def test_replay_equals_the_cli_bit_for_bit(request, cli, tmp_path, log, flags):
     assert result.summary == json.loads((tmp_path / "cli" / "summary.json").read_text())
 
 
-def test_replay_writes_the_clis_outputs(cli, tmp_path, six_radial_log):
-    cli("replay", six_radial_log, "-o", tmp_path / "cli.mcap", "--report", tmp_path / "cli", "--quiet")
-    abins.replay(six_radial_log, out=tmp_path / "py.mcap", report=tmp_path / "py", quiet=True)
+@pytest.mark.parametrize("flags, kwargs", [
+    ([], {}),
+    (["--display-rate", "0", "--output-rate", "50", "--frame-convention", "ned"],
+     {"display_rate_hz": 0, "output_rate_hz": 50, "frame_convention": "ned"}),
+])
+def test_replay_writes_the_clis_outputs(cli, tmp_path, six_radial_log, flags, kwargs):
+    cli("replay", six_radial_log, "-o", tmp_path / "cli.mcap", "--report", tmp_path / "cli", "--quiet", *flags)
+    abins.replay(six_radial_log, out=tmp_path / "py.mcap", report=tmp_path / "py", quiet=True, **kwargs)
     assert (tmp_path / "py.mcap").read_bytes() == (tmp_path / "cli.mcap").read_bytes()
     for name in ["timeseries.csv", "summary.json"]:
         assert (tmp_path / "py" / name).read_bytes() == (tmp_path / "cli" / name).read_bytes()
@@ -77,8 +86,7 @@ def test_bad_files_raise_with_the_clis_message(cli, tmp_path, six_radial_log):
     truncated.write_bytes(six_radial_log.read_bytes()[:100_000])
     bad_csv = tmp_path / "bad.csv"
     bad_csv.write_text("time,a1,a2,a3,a4,a5,a6\n0,1,2,3,4,5,6\n0.001,1,2,x,4,5,6\n")
-    geometry = abins.Geometry.from_toml(
-        __import__("pathlib").Path(__file__).resolve().parents[2] / "fixtures/geometry/six_radial_rho0.1.toml")
+    geometry = abins.Geometry.from_toml(ROOT / "fixtures" / "geometry" / "six_radial_rho0.1.toml")
     for path, extra, kind in [
         (tmp_path / "missing.mcap", [], abins.InputError),
         (truncated, [], abins.AbinsError),
@@ -100,3 +108,31 @@ def test_bad_options_raise_config_errors(six_radial_log):
         abins.replay(six_radial_log, lat=10.0)
     with pytest.raises(abins.ConfigError, match="frame_convention"):
         abins.replay(six_radial_log, frame_convention="xyz")
+
+
+def test_replay_with_a_position_and_levelling_equals_the_cli(cli, tmp_path, triads_log):
+    # (Levelling averages the triads; the tumbling body is not at rest, which
+    # does not matter for the comparison.)
+    cli("replay", triads_log, "--report", tmp_path / "cli", "--quiet", "--lat", "50", "--lon", "10",
+        "--heading", "30", "--level", "0.5")
+    result = abins.replay(triads_log, as_frame=False, quiet=True, lat=50, lon=10, heading=30, level=0.5)
+    ours = np.column_stack([result.timeseries[c] for c in abins.TIMESERIES_COLUMNS])
+    np.testing.assert_array_equal(ours, read_timeseries(tmp_path / "cli" / "timeseries.csv"))
+    assert result.summary == json.loads((tmp_path / "cli" / "summary.json").read_text())
+
+
+def test_simulate_equals_the_cli_and_never_overwrites_its_input(cli, tmp_path):
+    geometry = ROOT / "fixtures" / "geometry" / "six_radial_rho0.1.toml"
+    cli("simulate", "--scenario", "coning", "--geometry", geometry, "--rate", "200", "--seed", "7",
+        "-o", tmp_path / "cli.mcap", "--quiet")
+    n = abins.simulate(tmp_path / "py.mcap", "coning", geometry, rate_hz=200, seed=7)
+    assert n > 0
+    assert (tmp_path / "py.mcap").read_bytes() == (tmp_path / "cli.mcap").read_bytes()
+    copy = tmp_path / "g.toml"
+    copy.write_bytes(geometry.read_bytes())
+    expected = cli_message(cli, "simulate", "--scenario", "coning", "--geometry", copy, "-o", copy, "--quiet")
+    with pytest.raises(abins.InputError) as e:
+        abins.simulate(copy, "coning", copy)
+    assert str(e.value) == expected and copy.read_bytes() == geometry.read_bytes()
+    with pytest.raises(abins.ConfigError, match="unknown scenario"):
+        abins.simulate(tmp_path / "x.mcap", "nope", geometry)

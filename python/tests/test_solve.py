@@ -29,19 +29,40 @@ def test_solve_equals_the_replays_rate(request, log, solver):
 
 
 def test_solve_on_a_uniform_interval_and_its_flags(triads_log):
+    # The log is at 200 Hz from t = 0: dt_s = 0.005 gives its stamps, and
+    # least squares (which does not integrate) the CLI's rate exactly.
     data = abins.read_log(triads_log)
+    assert np.all(np.diff(data["stamp_ns"]) == 5_000_000)
     geometry = abins.Geometry.from_mcap(triads_log)
-    r = data["readings_mps2"][:500]
-    a = abins.solve(geometry, r, dt_s=0.005, solver="lsq", initial_rate=data["gyro_b_rad_s"][0])
-    b = abins.solve(geometry, r, stamp_ns=np.arange(500, dtype=np.int64) * 5_000_000, solver="lsq",
-                    initial_rate=data["gyro_b_rad_s"][0])
-    # Least squares does not integrate: the first interval does not matter.
-    np.testing.assert_array_equal(a["omega_ib_b_rad_s"], b["omega_ib_b_rad_s"])
+    a = abins.solve(geometry, data["readings_mps2"], dt_s=0.005, solver="lsq", initial_rate=data["gyro_b_rad_s"][0])
+    ts, _ = abins.replay(triads_log, as_frame=False, quiet=True, solver="lsq")
+    np.testing.assert_array_equal(a["omega_ib_b_rad_s"], np.column_stack([ts["wx_accel"], ts["wy_accel"],
+                                                                           ts["wz_accel"]]))
     # Without a prior the first sample's sign is arbitrary and says so.
-    c = abins.solve(geometry, r, dt_s=0.005, solver="lsq")
+    c = abins.solve(geometry, data["readings_mps2"][:50], dt_s=0.005, solver="lsq")
     assert c["sign_ambiguous"][0]
     # ε is observed by triads; the closed form's is NaN.
     assert np.isfinite(a["epsilon_b_rad_s2"]).all()
+    with pytest.raises(abins.ConfigError, match="dt_s"):
+        abins.solve(geometry, data["readings_mps2"][:5], dt_s=True)
+    assert abins.solve(geometry, data["readings_mps2"][:5], dt_s=np.float32(0.005), solver="lsq")
+
+
+def test_closed_form_has_no_epsilon_and_no_gyro_runs_as_the_replay(six_radial_log, triads_log):
+    data = abins.read_log(six_radial_log)
+    g = abins.Geometry.from_mcap(six_radial_log)
+    s = abins.solve(g, data["readings_mps2"], stamp_ns=data["stamp_ns"], initial_rate=data["gyro_b_rad_s"][0])
+    assert s["solver"] == "closed-form" and np.isnan(s["epsilon_b_rad_s2"]).all()
+    # no_gyro: the prior is ignored, as the replay ignores the gyros.
+    for path in [six_radial_log, triads_log]:
+        data = abins.read_log(path)
+        g = abins.Geometry.from_mcap(path)
+        s = abins.solve(g, data["readings_mps2"], stamp_ns=data["stamp_ns"], initial_rate=data["gyro_b_rad_s"][0],
+                        no_gyro=True)
+        ts, _ = abins.replay(path, as_frame=False, quiet=True, no_gyro=True)
+        np.testing.assert_array_equal(s["omega_ib_b_rad_s"][:, 0], ts["wx_accel"])
+    with pytest.raises(abins.ConfigError, match="needs the gyros"):
+        abins.solve(g, data["readings_mps2"][:5], dt_s=0.005, solver="fused")
 
 
 def test_solve_rejects_bad_input(triads_log):

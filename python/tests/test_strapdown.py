@@ -73,7 +73,10 @@ def test_strapdown_equals_the_cli_bit_for_bit(cli, tmp_path, trajectory):
     # A dict of arrays gives the same.
     d = {"time": back.index.to_numpy(), **{c: back[c].to_numpy() for c in back.columns}}
     as_dict = abins.strapdown(d, dict(p0))
-    assert set(as_dict) == set(abins.NAV_COLUMNS)
+    assert list(as_dict) == abins.NAV_COLUMNS
+    np.testing.assert_array_equal(as_dict["time"], theirs["time"].to_numpy())
+    np.testing.assert_array_equal(np.column_stack([as_dict[c] for c in abins.NAV_COLUMNS[1:]]),
+                                  theirs[abins.NAV_COLUMNS[1:]].to_numpy())
 
 
 def test_strapdown_rejects_bad_input(trajectory):
