@@ -245,7 +245,7 @@ fn regress_rest_is_reported_as_below_effective_use() {
 /// design (no truth in the log, no gap, no delay, no smoothing, an empty
 /// band).
 fn assert_all_finite(v: &serde_json::Value, at: &str) {
-    const OPTIONAL: [&str; 20] = [
+    const OPTIONAL: [&str; 21] = [
         "first_at_s",
         "smoother_lag_samples",
         "truth",
@@ -260,6 +260,8 @@ fn assert_all_finite(v: &serde_json::Value, at: &str) {
         "median_rel_sqrt_crb_at_residual",
         // The clock model (SPEC §9): absent where the calibration has no clocks.
         "clock",
+        // The fused solver's gyro-bias observer: absent with another solver.
+        "gyro_bias_observed",
         "median_rel_sqrt_crb_clock",
         "median_residual_sigma_clock_mps2",
         "median_rel_sqrt_crb_clock_at_residual",

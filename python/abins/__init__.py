@@ -218,7 +218,8 @@ def replay(path, geometry=None, calibration=None, *, out=None, report=None, lat=
     from. `options`: any `ReplayConfig` field (`solver`, `reading_sigma_mps2`,
     `smooth`, `smooth_lag_samples`, `tuning`, `clock_model`,
     `clock_tracking`, `rate_algorithm`, `earth`, `max_gap_s`,
-    `gyro_sigma_rad_s`, `gyro_scale_sigma`, `gyro_range_rad_s`, `no_gyro`),
+    `gyro_sigma_rad_s`, `gyro_scale_sigma`, `gyro_bias_walk_rad_s_sqrt_s`,
+    `gyro_range_rad_s`, `no_gyro`),
     SI units; unknown names are refused.
 
     Returns `ReplayResult(timeseries, summary)`; the summary's warnings

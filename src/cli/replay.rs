@@ -58,6 +58,11 @@ pub struct Args {
     /// Fused solver: scale-factor σ of a gyro reading, fraction of it (default 0.005).
     #[arg(long, value_name = "FRACTION")]
     pub gyro_scale_sigma: Option<f64>,
+    /// Fused solver: random walk of the gyros' bias, deg/s/√s, which the
+    /// accelerometers observe at rest (default 0.0029, i.e. 5e-5 rad/s/√s;
+    /// 0: no bias observer).
+    #[arg(long, value_name = "DEG_S_SQRT_S")]
+    pub gyro_bias_walk: Option<f64>,
     /// The gyros' range instead of the log's, deg/s; every gyro reading is
     /// clipped at it (emulates a smaller gyro on a recording).
     #[arg(long, value_name = "DEG_S")]
@@ -143,6 +148,7 @@ impl Args {
             max_gap_s: self.max_gap,
             gyro_sigma_rad_s: self.gyro_sigma.map(f64::to_radians),
             gyro_scale_sigma: self.gyro_scale_sigma,
+            gyro_bias_walk_rad_s_sqrt_s: self.gyro_bias_walk.map(f64::to_radians),
             gyro_range_rad_s: self.gyro_range.map(f64::to_radians),
             no_gyro: self.no_gyro,
         }

@@ -136,6 +136,15 @@ impl Mechanization {
         self.earth
     }
 
+    /// The navigation frame's rate against inertial space at the current
+    /// state, `ω_in = ω_ie + ω_en`, in body axes, rad/s: what gyros read on
+    /// a body at rest in that frame (zero on the flat, non-rotating Earth).
+    pub fn frame_rate_b(&self) -> Vector3<f64> {
+        let s = &self.state;
+        let local = self.local(s.lat_rad, s.alt_m, &s.v_n);
+        s.q_nb.inverse_transform_vector(&(local.omega_ie_n + local.omega_en_n))
+    }
+
     /// Replace the state (for example after an external fix); the Earth model stays.
     pub fn set_state(&mut self, state: NavState) -> Result<(), NavError> {
         state.validate()?;

@@ -77,6 +77,11 @@ impl Strapdown {
         self.mech.state()
     }
 
+    /// The mechanization (its Earth model, its frame rate).
+    pub fn mechanization(&self) -> &Mechanization {
+        &self.mech
+    }
+
     /// The mechanization (for its Earth model or to reset the state).
     pub fn mechanization_mut(&mut self) -> &mut Mechanization {
         &mut self.mech

@@ -400,6 +400,12 @@ impl Chains {
         Ok(())
     }
 
+    /// The accelerometric chain's navigation-frame rate in body axes at its
+    /// latest state, rad/s (what gyros read at rest in that frame).
+    pub fn frame_rate_b(&self) -> Vector3<f64> {
+        self.accel_ins.mechanization().frame_rate_b()
+    }
+
     /// The rate stage's sign decisions so far (`--no-gyro`).
     pub fn sign_decisions(&self) -> &[SignDecision] {
         self.rate.sign_decisions()

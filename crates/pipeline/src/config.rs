@@ -67,6 +67,10 @@ pub struct ReplayConfig {
     /// Fused solver: scale-factor σ of a gyro reading, a fraction of it
     /// (default [`crate::DEFAULT_GYRO_SCALE_SIGMA`]).
     pub gyro_scale_sigma: Option<f64>,
+    /// Fused solver: random walk of the gyros' bias, rad/s/√s, which the
+    /// accelerometers observe at rest (default
+    /// [`crate::DEFAULT_GYRO_BIAS_WALK_RAD_S_SQRT_S`]; 0: no bias observer).
+    pub gyro_bias_walk_rad_s_sqrt_s: Option<f64>,
     /// The gyros' range, rad/s, instead of the log's; every gyro reading is
     /// clipped at it (a smaller gyro emulated on a recording).
     pub gyro_range_rad_s: Option<f64>,
@@ -92,6 +96,7 @@ impl Default for ReplayConfig {
             max_gap_s: DEFAULT_MAX_GAP_S,
             gyro_sigma_rad_s: None,
             gyro_scale_sigma: None,
+            gyro_bias_walk_rad_s_sqrt_s: None,
             gyro_range_rad_s: None,
             no_gyro: false,
         }
@@ -125,6 +130,11 @@ impl ReplayConfig {
         {
             return bad(format!("--gyro-scale-sigma (gyro_scale_sigma) must be >= 0 and finite, got {k}"));
         }
+        if let Some(q) = self.gyro_bias_walk_rad_s_sqrt_s
+            && !(q >= 0.0 && q.is_finite())
+        {
+            return bad(format!("--gyro-bias-walk (gyro_bias_walk_rad_s_sqrt_s) must be >= 0 and finite, got {q}"));
+        }
         if self.no_gyro && self.solver == Some(crate::SolverChoice::Fused) {
             return bad("--no-gyro and --solver fused exclude each other (no_gyro, solver)".into());
         }
@@ -154,6 +164,7 @@ impl ReplayConfig {
             (self.clock_tracking != d.clock_tracking, "clock_tracking"),
             (self.gyro_sigma_rad_s.is_some(), "gyro_sigma_rad_s"),
             (self.gyro_scale_sigma.is_some(), "gyro_scale_sigma"),
+            (self.gyro_bias_walk_rad_s_sqrt_s.is_some(), "gyro_bias_walk_rad_s_sqrt_s"),
             (self.gyro_range_rad_s.is_some(), "gyro_range_rad_s"),
             (self.no_gyro, "no_gyro"),
         ] {

@@ -9,19 +9,48 @@
 //! beyond drops out of its sample's update. The noise of an axis reading
 //! `g` is `σ² = σ_n² + (k g)²`: white noise plus a scale-factor error `k`
 //! (MEMS gyros' dominant error at high rates).
+//!
+//! The gyros' residual bias (what the calibration's bias leaves, and its
+//! drift) is observed by the accelerometers at rest
+//! ([`GravityBiasObserver`]: a bias turns the specific force the gyros
+//! predict, gravity stands still in the accelerometers) and taken off
+//! every gyro axis before the sample's update; `--gyro-bias-walk 0` turns
+//! the observer off.
 
 use crate::{PipelineError, ReplayConfig};
-use abins_angular_rate::GyroInformation;
+use abins_angular_rate::{BiasObserverConfig, BiasObserverStats, GravityBiasObserver, GyroInformation};
 use abins_calibration::Calibration;
 use abins_replay::GYRO_SATURATION_FRACTION;
 use abins_sensor_model::{ArrayGeometry, ArraySample};
 use nalgebra::{Matrix3, Vector3};
+use serde::Serialize;
 
 /// Default [`ReplayConfig::gyro_sigma_rad_s`]: 0.1 °/s per sample.
 pub const DEFAULT_GYRO_SIGMA_RAD_S: f64 = 0.1 * std::f64::consts::PI / 180.0;
 
 /// Default [`ReplayConfig::gyro_scale_sigma`]: 0.5 % of the reading.
 pub const DEFAULT_GYRO_SCALE_SIGMA: f64 = 0.005;
+
+/// Default [`ReplayConfig::gyro_bias_walk_rad_s_sqrt_s`]: the random walk
+/// of the gyros' bias the observer assumes.
+pub const DEFAULT_GYRO_BIAS_WALK_RAD_S_SQRT_S: f64 = 5e-5;
+
+/// What the fused solver's gyro-bias observer found (`summary.json`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct GyroBiasObserved {
+    /// Samples at rest that updated the bias.
+    pub updates: u64,
+    /// Rests (and restarts after a run of gated samples).
+    pub restarts: u64,
+    /// Samples at rest left out by the χ² gate.
+    pub gated: u64,
+    /// The residual bias at the end of the log, rad/s, array axes (beyond
+    /// the calibration's; taken off the gyros).
+    pub bias_b_rad_s: [f64; 3],
+    /// Its σ per axis, rad/s (the prior's where no rest saw that axis
+    /// across gravity).
+    pub sigma_b_rad_s: [f64; 3],
+}
 
 /// How one replay turns gyro readings into information on ω.
 #[derive(Debug, Clone)]
@@ -34,17 +63,22 @@ pub(crate) struct GyroFusion {
     triads: Vec<(Matrix3<f64>, Vector3<f64>)>,
     /// The calibration's accelerometer delay behind the gyros, s.
     delay_s: f64,
+    /// The residual bias from the accelerometers at rest, with the time of
+    /// the last sample it saw.
+    observer: Option<(GravityBiasObserver, Option<f64>)>,
 }
 
 impl GyroFusion {
     /// For a replay of `geometry` whose gyros have `range_rad_s` (the
-    /// configuration's `--gyro-range` first).
+    /// configuration's `--gyro-range` first) and whose readings have noise
+    /// `reading_sigmas_mps2` (element order).
     pub(crate) fn new(
         config: &ReplayConfig,
         geometry: &ArrayGeometry,
         calibration: Option<&Calibration>,
         range_rad_s: Option<f64>,
-    ) -> Self {
+        reading_sigmas_mps2: &[f64],
+    ) -> Result<Self, PipelineError> {
         let triads = geometry
             .triads()
             .iter()
@@ -54,20 +88,73 @@ impl GyroFusion {
                 (t.imu.array_from_sensor, bias)
             })
             .collect();
-        GyroFusion {
-            sigma_rad_s: config.gyro_sigma_rad_s.unwrap_or(DEFAULT_GYRO_SIGMA_RAD_S),
+        let sigma_rad_s = config.gyro_sigma_rad_s.unwrap_or(DEFAULT_GYRO_SIGMA_RAD_S);
+        let walk = config.gyro_bias_walk_rad_s_sqrt_s.unwrap_or(DEFAULT_GYRO_BIAS_WALK_RAD_S_SQRT_S);
+        let observer = if walk > 0.0 {
+            let axes: Vec<Vector3<f64>> = geometry.elements().iter().map(|e| e.axis).collect();
+            // The observer turns the specific force with the gyro reference
+            // (the triads' mean, or the log's own gyro).
+            let gyros = geometry.triads().len().max(1) as f64;
+            let observer_config = BiasObserverConfig {
+                bias_walk_rad_s_sqrt_s: walk,
+                gyro_sigma_rad_s: sigma_rad_s / gyros.sqrt(),
+                ..BiasObserverConfig::default()
+            };
+            let o = GravityBiasObserver::try_new(observer_config, &axes, reading_sigmas_mps2)
+                .map_err(|e| PipelineError::solver("the gyro-bias observer", e))?;
+            Some((o, None))
+        } else {
+            None
+        };
+        Ok(GyroFusion {
+            sigma_rad_s,
             scale_sigma: config.gyro_scale_sigma.unwrap_or(DEFAULT_GYRO_SCALE_SIGMA),
             saturated_at_rad_s: config.gyro_range_rad_s.or(range_rad_s).map(|r| GYRO_SATURATION_FRACTION * r),
             triads,
             delay_s: calibration.and_then(|c| c.accel_delay_s).unwrap_or(0.0),
-        }
+            observer,
+        })
     }
 
-    /// The gyro information of sample `s`: the IMUs' own gyros (raw: each
-    /// triad's bias is taken off here, saturation judged on what the gyro
-    /// output), else the reference gyro (which the replay has already
-    /// corrected by the calibration's mean bias).
-    pub(crate) fn information(&self, s: &ArraySample) -> Result<GyroInformation, PipelineError> {
+    /// What the bias observer found, where it ran.
+    pub(crate) fn bias_observed(&self) -> Option<GyroBiasObserved> {
+        self.observer.as_ref().map(|(o, _)| {
+            let BiasObserverStats { updates, restarts, gated } = o.stats();
+            GyroBiasObserved {
+                updates,
+                restarts,
+                gated,
+                bias_b_rad_s: o.bias_b().into(),
+                sigma_b_rad_s: o.bias_covariance().diagonal().map(f64::sqrt).into(),
+            }
+        })
+    }
+
+    /// The gyro information of sample `s` (calibrated readings; samples in
+    /// time order): the IMUs' own gyros (raw: each triad's bias is taken
+    /// off here, saturation judged on what the gyro output), else the
+    /// reference gyro (which the replay has already corrected by the
+    /// calibration's mean bias); the observed residual bias off both,
+    /// after the observer has seen `s` (at rest in the navigation frame,
+    /// whose rate in body axes is `frame_rate_b`).
+    pub(crate) fn information(
+        &mut self,
+        s: &ArraySample,
+        frame_rate_b: &Vector3<f64>,
+    ) -> Result<GyroInformation, PipelineError> {
+        let residual = match (&mut self.observer, s.gyro_b_rad_s) {
+            (Some((o, last_time_s)), Some(g)) if !s.gyro_saturated => {
+                if let Some(t0) = *last_time_s {
+                    o.step(s.time_s, &s.readings_mps2, &g, frame_rate_b, s.time_s - t0).map_err(|e| {
+                        PipelineError::solver(format!("the gyro-bias observer at t = {} s", s.time_s), e)
+                    })?;
+                }
+                *last_time_s = Some(s.time_s);
+                o.bias_b()
+            }
+            (Some((o, _)), _) => o.bias_b(),
+            (None, _) => Vector3::zeros(),
+        };
         let mut info = GyroInformation { delay_s: self.delay_s, ..GyroInformation::new() };
         let mut add = |axis: Vector3<f64>, raw: f64, bias: f64| {
             let sigma = self.sigma_rad_s.hypot(self.scale_sigma * raw);
@@ -77,12 +164,13 @@ impl GyroFusion {
         if !s.imu_gyros_sensor_rad_s.is_empty() {
             for ((r, b), w) in self.triads.iter().zip(&s.imu_gyros_sensor_rad_s) {
                 for j in 0..3 {
-                    add(r.column(j).into_owned(), w[j], b[j]).map_err(e)?;
+                    let axis = r.column(j).into_owned();
+                    add(axis, w[j], b[j] + axis.dot(&residual)).map_err(e)?;
                 }
             }
         } else if let Some(w) = s.gyro_b_rad_s {
             for (j, axis) in [Vector3::x(), Vector3::y(), Vector3::z()].into_iter().enumerate() {
-                add(axis, w[j], 0.0).map_err(e)?;
+                add(axis, w[j], residual[j]).map_err(e)?;
             }
         }
         Ok(info)

@@ -88,7 +88,9 @@ pub use chains::{
 };
 pub use config::{CalibrationConfig, ClockTracking, DEFAULT_MAX_GAP_S, DEFAULT_READING_SIGMA_MPS2, ReplayConfig};
 pub use error::PipelineError;
-pub use fusion::{DEFAULT_GYRO_SCALE_SIGMA, DEFAULT_GYRO_SIGMA_RAD_S};
+pub use fusion::{
+    DEFAULT_GYRO_BIAS_WALK_RAD_S_SQRT_S, DEFAULT_GYRO_SCALE_SIGMA, DEFAULT_GYRO_SIGMA_RAD_S, GyroBiasObserved,
+};
 pub use initial::{Initial, InitialValues, LAB_FRAME_NOTE, ReplayStart, replay_start};
 pub use log::{Log, LogReader};
 pub use outputs::{

@@ -5,7 +5,7 @@
 
 use crate::clock_stage::{Aged, ClockStage};
 use crate::config::{ClockTracking, DEFAULT_READING_SIGMA_MPS2, ReplayConfig};
-use crate::fusion::{GyroFusion, clip_gyros};
+use crate::fusion::{GyroBiasObserved, GyroFusion, clip_gyros};
 use crate::tilt::{PoseTilt, TiltScore};
 use crate::{
     BandSummary, ChainErrors, Chains, DEFAULT_SMOOTH_LAG_SAMPLES, FIRST_SAMPLE_DT_S, PipelineError, RateBands,
@@ -306,6 +306,9 @@ pub struct Summary {
     /// (arrays of IMUs): the attitude's up direction against the measured
     /// specific force's.
     pub static_poses: Vec<PoseTilt>,
+    /// `--solver fused`: the gyros' residual bias the accelerometers
+    /// observed at rest (absent with `--gyro-bias-walk 0`).
+    pub gyro_bias_observed: Option<GyroBiasObserved>,
     /// `--no-gyro`: each decision between the two signs of ω (the first,
     /// and each after |ω| came near zero), at the sample where it was
     /// made; samples before a decision are counted in
@@ -476,7 +479,6 @@ impl Replay {
             // longer than a 60 s limit.
             max_gap_ns: (config.max_gap_s * 1e9).round() as i64,
             config: config.clone(),
-            estimator,
             solver_geometry,
             gyro_bias_b,
             accel_delay_s,
@@ -487,8 +489,18 @@ impl Replay {
             warnings: Vec::new(),
             spare: Vec::new(),
             sign: SignLog::default(),
-            fusion: (estimator_is_fused)
-                .then(|| GyroFusion::new(config, &setup.geometry, setup.calibration.as_ref(), setup.gyro_range_rad_s)),
+            fusion: estimator_is_fused
+                .then(|| {
+                    GyroFusion::new(
+                        config,
+                        &setup.geometry,
+                        setup.calibration.as_ref(),
+                        setup.gyro_range_rad_s,
+                        &estimator.reading_sigmas_mps2,
+                    )
+                })
+                .transpose()?,
+            estimator,
             setup,
         })
     }
@@ -533,7 +545,7 @@ impl Replay {
         r.last_stamp_ns = s.stamp_ns;
         match &mut r.clock {
             None => {
-                let gyro = self.fusion.as_ref().map(|f| f.information(&s)).transpose()?;
+                let gyro = self.fusion.as_mut().map(|f| f.information(&s, &r.chains.frame_rate_b())).transpose()?;
                 r.chains.push(s.time_s, s.stamp_ns, &s.readings_mps2, None, gyro.as_ref())?;
                 self.sign.note(&r.chains, s.time_s);
                 r.pending.push_back((s, None));
@@ -597,6 +609,7 @@ impl Replay {
                 gyro_vs_truth: (has_truth && has_gyro).then_some(st.gyro_vs_truth),
             },
             static_poses: st.tilt.take().map(TiltScore::finish).unwrap_or_default(),
+            gyro_bias_observed: self.fusion.as_ref().and_then(GyroFusion::bias_observed),
             sign_decisions: self.sign.decisions,
             warnings: self.warnings,
         })
@@ -741,7 +754,7 @@ impl Replay {
             }
             let Some((s, ages)) = r.clock.as_mut().and_then(ClockStage::pop) else { return Ok(()) };
             self.stats.samples_with_ages += u64::from(ages.is_some());
-            let gyro = self.fusion.as_ref().map(|f| f.information(&s)).transpose()?;
+            let gyro = self.fusion.as_mut().map(|f| f.information(&s, &r.chains.frame_rate_b())).transpose()?;
             r.chains.push(s.time_s, s.stamp_ns, &s.readings_mps2, ages.as_deref(), gyro.as_ref())?;
             self.sign.note(&r.chains, s.time_s);
             r.pending.push_back((s, ages));
