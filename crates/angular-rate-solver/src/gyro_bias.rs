@@ -122,6 +122,8 @@ pub struct GravityBiasObserver {
     gated_run: u32,
     /// Still samples not yet `settle_s` before the latest.
     held: VecDeque<Held>,
+    /// Their intervals' sum, s.
+    held_s: f64,
     /// Time the random walk has added to `b`'s covariance up to, s.
     last_time_s: Option<f64>,
     stats: BiasObserverStats,
@@ -160,8 +162,10 @@ impl GravityBiasObserver {
             positive("reading sigma (m/s²)", s)?;
             information += e * e.transpose() / (s * s);
         }
-        let static_cov =
-            information.cholesky().map(|c| c.inverse()).ok_or(SolverError::RankDeficient { rank: 2, required: 3 })?;
+        let static_cov = information.cholesky().map(|c| c.inverse()).ok_or_else(|| SolverError::RankDeficient {
+            rank: information.rank(1e-9 * information.trace()),
+            required: 3,
+        })?;
         let static_gain = axes_b.iter().zip(sigmas_mps2).map(|(e, s)| static_cov * e / (s * s)).collect();
         let mut p = Matrix6::zeros();
         let s0 = config.initial_bias_sigma_rad_s;
@@ -177,6 +181,7 @@ impl GravityBiasObserver {
             still_run_s: 0.0,
             gated_run: 0,
             held: VecDeque::new(),
+            held_s: 0.0,
             last_time_s: None,
             stats: BiasObserverStats::default(),
         })
@@ -240,6 +245,7 @@ impl GravityBiasObserver {
         if (gyro_rad_s - self.bias).norm() > self.config.still_rate_rad_s {
             // Motion: what was held lies within `settle_s` of it.
             self.held.clear();
+            self.held_s = 0.0;
             self.still_run_s = 0.0;
             self.tracking = false;
             return Ok(());
@@ -249,9 +255,11 @@ impl GravityBiasObserver {
             return Ok(()); // the ringing after a motion
         }
         self.held.push_back(Held { f_hat, gyro_rad_s: *gyro_rad_s, dt_s });
-        let held_s: f64 = self.held.iter().map(|h| h.dt_s).sum();
-        if held_s - self.held[0].dt_s > self.config.settle_s {
+        self.held_s += dt_s;
+        // The oldest held sample has `settle_s` of still samples after it.
+        if self.held_s - self.held[0].dt_s > self.config.settle_s {
             let h = self.held.pop_front().expect("not empty");
+            self.held_s -= h.dt_s;
             self.update(&h);
         }
         Ok(())
@@ -333,7 +341,8 @@ mod tests {
     #[test]
     fn refuses_axes_that_do_not_span_space() {
         let flat = vec![Vector3::x(), Vector3::y(), -Vector3::x()];
-        assert!(GravityBiasObserver::try_new(BiasObserverConfig::default(), &flat, &[0.01; 3]).is_err());
+        let err = GravityBiasObserver::try_new(BiasObserverConfig::default(), &flat, &[0.01; 3]).unwrap_err();
+        assert!(matches!(err, SolverError::RankDeficient { rank: 2, required: 3 }), "{err}");
         assert!(GravityBiasObserver::try_new(BiasObserverConfig::default(), &axes(), &[0.01; 5]).is_err());
         let c = BiasObserverConfig { still_rate_rad_s: 0.0, ..Default::default() };
         assert!(GravityBiasObserver::try_new(c, &axes(), &[0.01; 6]).is_err());
