@@ -3,11 +3,11 @@
 //!
 //! At rest the specific force is gravity, fixed in the navigation frame,
 //! so in the body frame it turns only as the body turns against that
-//! frame: `ḟ_b = −(ω − ω_n) × f_b`, with `ω_n` the frame's own rate in
-//! body axes (the Earth's, as the navigation models it; zero on a flat,
-//! non-rotating Earth). The gyros read `g = ω + b`. When the accelerometers
-//! see `f_b` stand still while the gyros say it turns by
-//! `−(g − b − ω_n) × f_b`, the difference is the gyros' bias: its two components across `f_b` are observed (the tilt
+//! frame: `ḟ_b = −(ω − ω_n) × f_b`, with `ω_n` the Earth's rate in body
+//! axes (as the navigation models the Earth; zero on a flat, non-rotating
+//! one). The gyros read `g = ω + b`. When the accelerometers see `f_b`
+//! stand still while the gyros say it turns by `−(g − b − ω_n) × f_b`, the
+//! difference is the gyros' bias: its two components across `f_b` are observed (the tilt
 //! rate a bias would cause), to a precision that improves as `T^{3/2}`
 //! over a rest of `T` seconds; its component along `f_b` (a heading rate)
 //! is not, until a later rest in another orientation sees it across.
@@ -21,14 +21,20 @@
 //!   slow wander and the gyro noise turned into it) and `q_b² Δt I` on `b`
 //!   (the bias's random walk);
 //! - update with the accelerometers' static estimate `f̂` (least squares of
-//!   `A_i = e_i·f` over the elements, covariance `(Σ e_i e_iᵀ / σ_i²)⁻¹`):
-//!   what the array measures at rest, where `ω` and `ε` are zero.
+//!   `A_i = e_i·f` over the elements, covariance `R = (Σ e_i e_iᵀ / σ_i²)⁻¹`):
+//!   what the array measures at rest, where `ω` and `ε` are zero. `R` is
+//!   scaled up to the scatter of `f̂` measured over the rest's first
+//!   [`BiasObserverConfig::settle_s`] when that is larger (a σ set too low
+//!   would otherwise make every update overconfident).
 //!
-//! Only rest is modelled: a sample is used when the bias-corrected gyro
-//! rate and every sample within [`BiasObserverConfig::settle_s`] before and
-//! after it stay below [`BiasObserverConfig::still_rate_rad_s`] (the onset
-//! and the ringing of a motion are left out), and its innovation passes a
-//! χ² gate. At each new rest the specific-force states restart from the
+//! Only rest is modelled: a sample is used when the gyro rate (less the
+//! estimate, or as it is, whichever is smaller; the first with 3σ of the
+//! estimate along it added to the limit) and every sample within
+//! [`BiasObserverConfig::settle_s`] before and after it stay below
+//! [`BiasObserverConfig::still_rate_rad_s`] (the onset and the ringing of a
+//! motion are left out; a wrong estimate cannot shut the observer out of
+//! the rests that would correct it), and its innovation passes a χ² gate.
+//! At each new rest the specific-force states restart from the
 //! measurement; the bias and its covariance carry over (growing by the
 //! random walk in between).
 
@@ -80,7 +86,7 @@ impl Default for BiasObserverConfig {
 }
 
 /// What the observer did over a log.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BiasObserverStats {
     /// Samples whose specific force updated the bias.
     pub updates: u64,
@@ -89,7 +95,19 @@ pub struct BiasObserverStats {
     pub restarts: u64,
     /// Samples at rest whose innovation failed the χ² gate (not used).
     pub gated: u64,
+    /// The last rest's `R` against the configured one (≥ 1: the scatter of
+    /// `f̂` measured while settling, where that was larger).
+    pub noise_scale: f64,
 }
+
+impl Default for BiasObserverStats {
+    fn default() -> Self {
+        BiasObserverStats { updates: 0, restarts: 0, gated: 0, noise_scale: 1.0 }
+    }
+}
+
+/// Samples of `f̂` while settling needed to measure its scatter.
+const MIN_SCATTER_SAMPLES: usize = 10;
 
 /// Consecutive gated samples that restart the specific-force states.
 const GATED_RUN_RESTART: u32 = 3;
@@ -108,8 +126,13 @@ pub struct GravityBiasObserver {
     config: BiasObserverConfig,
     /// `(Σ e eᵀ / σ²)⁻¹ e_i / σ_i²` as columns: readings → static `f̂`.
     static_gain: Vec<Vector3<f64>>,
-    /// Covariance of `f̂`, (m/s²)².
+    /// Covariance of `f̂` from the configured σ, (m/s²)².
     static_cov: Matrix3<f64>,
+    /// The current rest's: `static_cov`, scaled to the measured scatter.
+    rest_cov: Matrix3<f64>,
+    /// `f̂` while settling: count, first value, and the sums of its
+    /// differences from the first and of their outer products.
+    settle_scatter: (usize, Vector3<f64>, Vector3<f64>, Matrix3<f64>),
     force: Vector3<f64>,
     bias: Vector3<f64>,
     /// Covariance of `[f; b]`.
@@ -124,13 +147,9 @@ pub struct GravityBiasObserver {
     held: VecDeque<Held>,
     /// Their intervals' sum, s.
     held_s: f64,
-    /// Time the random walk has added to `b`'s covariance up to, s.
+    /// The previous sample's time, s.
     last_time_s: Option<f64>,
     stats: BiasObserverStats,
-}
-
-fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
-    v.cross_matrix()
 }
 
 impl GravityBiasObserver {
@@ -174,6 +193,8 @@ impl GravityBiasObserver {
             config,
             static_gain,
             static_cov,
+            rest_cov: static_cov,
+            settle_scatter: (0, Vector3::zeros(), Vector3::zeros(), Matrix3::zeros()),
             force: Vector3::zeros(),
             bias: Vector3::zeros(),
             p,
@@ -211,50 +232,63 @@ impl GravityBiasObserver {
         Ok(self.static_gain.iter().zip(readings).map(|(k, a)| k * *a).sum())
     }
 
-    /// One sample at `time_s`: the readings (m/s², element order), the
-    /// gyro rate `gyro_rad_s` (body axes, calibrated bias already off, this
-    /// observer's not) and the navigation frame's rate `frame_rate_b` (body
-    /// axes, rad/s: what the gyros read at rest). `dt_s` is the interval
-    /// since the previous sample. Refused: a reading count that does not
-    /// match, a non-finite input or `dt_s` out of range; the state is then
-    /// as it was.
+    /// One sample at `time_s` (s, increasing): the readings (m/s², element
+    /// order), the gyro rate `gyro_rad_s` (body axes, calibrated bias
+    /// already off, this observer's not) and the Earth's rate `earth_rate_b`
+    /// (body axes, rad/s: what the gyros read at rest; zero on a flat,
+    /// non-rotating Earth). The first sample only starts the clock.
+    /// Refused: a reading count that does not match, a non-finite input or
+    /// a time not after the previous one; the state is then as it was.
     pub fn step(
         &mut self,
         time_s: f64,
         readings: &[f64],
         gyro_rad_s: &Vector3<f64>,
-        frame_rate_b: &Vector3<f64>,
-        dt_s: f64,
+        earth_rate_b: &Vector3<f64>,
     ) -> Result<(), SolverError> {
-        check_sample(readings, self.static_gain.len(), dt_s)?;
         finite_vec("gyro rate (rad/s)", gyro_rad_s)?;
-        finite_vec("frame rate (rad/s)", frame_rate_b)?;
-        let gyro_rad_s = &(gyro_rad_s - frame_rate_b);
-        if !time_s.is_finite() {
-            return Err(SolverError::InvalidParameter { name: "time (s)", value: time_s, expected: "finite" });
-        }
-        let f_hat = self.static_specific_force(readings)?;
-        // The bias's random walk up to now, whether at rest or not.
-        if let Some(t0) = self.last_time_s {
-            let q = self.config.bias_walk_rad_s_sqrt_s.powi(2) * (time_s - t0).max(0.0);
-            for i in 3..6 {
-                self.p[(i, i)] += q;
+        finite_vec("Earth rate (rad/s)", earth_rate_b)?;
+        let Some(t0) = self.last_time_s else {
+            check_sample(readings, self.static_gain.len(), 1.0)?;
+            if !time_s.is_finite() {
+                return Err(SolverError::InvalidParameter { name: "time (s)", value: time_s, expected: "finite" });
             }
-        }
+            self.last_time_s = Some(time_s);
+            return Ok(());
+        };
+        let dt_s = time_s - t0;
+        check_sample(readings, self.static_gain.len(), dt_s)?;
+        let f_hat = self.static_specific_force(readings)?;
         self.last_time_s = Some(time_s);
-        if (gyro_rad_s - self.bias).norm() > self.config.still_rate_rad_s {
+        // The bias's random walk, whether at rest or not.
+        let q = self.config.bias_walk_rad_s_sqrt_s.powi(2) * dt_s;
+        for i in 3..6 {
+            self.p[(i, i)] += q;
+        }
+        let rate = gyro_rad_s - earth_rate_b;
+        if !self.is_still(&rate) {
             // Motion: what was held lies within `settle_s` of it.
             self.held.clear();
             self.held_s = 0.0;
             self.still_run_s = 0.0;
+            self.settle_scatter.0 = 0;
             self.tracking = false;
             return Ok(());
         }
         self.still_run_s += dt_s;
         if self.still_run_s <= self.config.settle_s {
-            return Ok(()); // the ringing after a motion
+            // The ringing after a motion: only the scatter of f̂ is kept.
+            let (n, first, sum, sum_sq) = &mut self.settle_scatter;
+            if *n == 0 {
+                (*first, *sum, *sum_sq) = (f_hat, Vector3::zeros(), Matrix3::zeros());
+            }
+            let d = f_hat - *first;
+            *n += 1;
+            *sum += d;
+            *sum_sq += d * d.transpose();
+            return Ok(());
         }
-        self.held.push_back(Held { f_hat, gyro_rad_s: *gyro_rad_s, dt_s });
+        self.held.push_back(Held { f_hat, gyro_rad_s: rate, dt_s });
         self.held_s += dt_s;
         // The oldest held sample has `settle_s` of still samples after it.
         if self.held_s - self.held[0].dt_s > self.config.settle_s {
@@ -265,12 +299,38 @@ impl GravityBiasObserver {
         Ok(())
     }
 
+    /// The gyros say the body is still: the rate less the estimate is
+    /// within the still limit plus 3σ of the estimate along it, or the rate
+    /// as it is within the limit.
+    fn is_still(&self, rate: &Vector3<f64>) -> bool {
+        let still = self.config.still_rate_rad_s;
+        let corrected = rate - self.bias;
+        let n = corrected.norm();
+        if n <= still || rate.norm() <= still {
+            return true;
+        }
+        let u = corrected / n;
+        let sigma_along = (u.transpose() * self.bias_covariance() * u)[0].max(0.0).sqrt();
+        n <= still + 3.0 * sigma_along
+    }
+
+    /// `R` of a rest whose settling measured the scatter `settle_scatter`.
+    fn rest_covariance(&self) -> (Matrix3<f64>, f64) {
+        let (n, _, sum, sum_sq) = self.settle_scatter;
+        if n < MIN_SCATTER_SAMPLES {
+            return (self.static_cov, 1.0);
+        }
+        let scatter = (sum_sq - sum * sum.transpose() / n as f64) / (n - 1) as f64;
+        let scale = (scatter.trace() / self.static_cov.trace()).max(1.0);
+        (self.static_cov * scale, scale)
+    }
+
     fn restart(&mut self, f_hat: &Vector3<f64>) {
         self.force = *f_hat;
         self.gated_run = 0;
         let pbb = self.bias_covariance();
         self.p = Matrix6::zeros();
-        self.p.fixed_view_mut::<3, 3>(0, 0).copy_from(&self.static_cov);
+        self.p.fixed_view_mut::<3, 3>(0, 0).copy_from(&self.rest_cov);
         self.p.fixed_view_mut::<3, 3>(3, 3).copy_from(&pbb);
         self.tracking = true;
         self.stats.restarts += 1;
@@ -279,6 +339,9 @@ impl GravityBiasObserver {
     /// Predict to a held rest sample and update with its `f̂`.
     fn update(&mut self, h: &Held) {
         if !self.tracking {
+            // A new rest: its R from how f̂ scattered while it settled.
+            (self.rest_cov, self.stats.noise_scale) = self.rest_covariance();
+            self.settle_scatter.0 = 0;
             self.restart(&h.f_hat);
             return;
         }
@@ -286,21 +349,23 @@ impl GravityBiasObserver {
         let dt = h.dt_s;
         let f = self.force;
         let w = h.gyro_rad_s - self.bias;
+        let sf = f.cross_matrix();
         let mut jac = Matrix6::identity();
-        jac.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Matrix3::identity() - dt * skew(&w)));
-        jac.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-dt * skew(&f)));
-        let sf = skew(&f);
+        jac.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Matrix3::identity() - dt * w.cross_matrix()));
+        jac.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-dt * sf));
         let q_ff = Matrix3::identity() * (c.force_walk_mps2_sqrt_s.powi(2) * dt)
             + sf * sf.transpose() * (dt * c.gyro_sigma_rad_s).powi(2);
         self.force = f - dt * w.cross(&f);
         self.p = jac * self.p * jac.transpose();
         let mut pff = self.p.fixed_view_mut::<3, 3>(0, 0);
         pff += q_ff;
-        // Update: z = f̂ = f + v, v ~ N(0, static_cov).
+        // Update: z = f̂ = f + v, v ~ N(0, R).
+        let r = self.rest_cov;
         let innovation = h.f_hat - self.force;
-        let s = self.p.fixed_view::<3, 3>(0, 0) + self.static_cov;
-        let Some(s_inv) = s.cholesky().map(|c| c.inverse()) else { return };
-        if (innovation.transpose() * s_inv * innovation)[0] > c.gate_chi2 {
+        let s = self.p.fixed_view::<3, 3>(0, 0) + r;
+        let s_inv = s.cholesky().map(|c| c.inverse());
+        let chi2 = s_inv.map_or(f64::INFINITY, |s_inv| (innovation.transpose() * s_inv * innovation)[0]);
+        let (Some(s_inv), true) = (s_inv, chi2 <= c.gate_chi2) else {
             // One outlier is skipped (the prediction stands); a run of
             // them is a motion the gyros did not see (a push, a bump):
             // the specific force restarts from the measurement.
@@ -310,7 +375,7 @@ impl GravityBiasObserver {
                 self.restart(&h.f_hat);
             }
             return;
-        }
+        };
         self.gated_run = 0;
         let ph = self.p.fixed_columns::<3>(0).into_owned(); // P Hᵀ, 6×3
         let gain = ph * s_inv;
@@ -321,7 +386,7 @@ impl GravityBiasObserver {
         let mut i_kh = Matrix6::identity();
         let mut kh = i_kh.fixed_columns_mut::<3>(0);
         kh -= gain;
-        self.p = i_kh * self.p * i_kh.transpose() + gain * self.static_cov * gain.transpose();
+        self.p = i_kh * self.p * i_kh.transpose() + gain * r * gain.transpose();
         self.stats.updates += 1;
     }
 }
@@ -386,7 +451,7 @@ mod tests {
                 t += dt;
                 let readings: Vec<f64> = axes().iter().map(|e| e.dot(&f_b) + noise.sample(&mut rng)).collect();
                 let g = bias + Vector3::from_fn(|_, _| gyro_noise.sample(&mut rng));
-                o.step(t, &readings, &g, &Vector3::zeros(), dt).unwrap();
+                o.step(t, &readings, &g, &Vector3::zeros()).unwrap();
             }
             let err = o.bias_b() - bias;
             let cov = o.bias_covariance();
@@ -405,7 +470,7 @@ mod tests {
             }
             // A motion between the poses.
             t += dt;
-            o.step(t, &axes().iter().map(|e| e.dot(&f_b)).collect::<Vec<_>>(), &Vector3::x(), &Vector3::zeros(), dt)
+            o.step(t, &axes().iter().map(|e| e.dot(&f_b)).collect::<Vec<_>>(), &Vector3::x(), &Vector3::zeros())
                 .unwrap();
         }
         let err = o.bias_b() - bias;
@@ -417,6 +482,33 @@ mod tests {
         let s = o.stats();
         assert_eq!(s.restarts, 3, "{s:?}");
         assert!(s.updates > 3 * 1800, "{s:?}");
+    }
+
+    /// Readings three times noisier than the configured σ (the CLI's
+    /// default σ on a MEMS array): the rest's `R` is scaled to the scatter
+    /// measured while settling (about 9), so the bias is still found
+    /// within its σ instead of being driven off by overconfident updates.
+    #[test]
+    fn val_a_sigma_set_too_low_is_scaled_to_the_measured_scatter() {
+        let (sigma_true, sigma_set) = (0.03, 0.01);
+        let bias = Vector3::new(0.0015, -0.0012, 0.0009);
+        let mut o = GravityBiasObserver::try_new(BiasObserverConfig::default(), &axes(), &[sigma_set; 6]).unwrap();
+        let mut rng = rand::rngs::StdRng::seed_from_u64(16);
+        let noise = Normal::new(0.0, sigma_true).unwrap();
+        let f_b = UnitQuaternion::from_euler_angles(0.4, -0.2, 0.0).inverse() * Vector3::new(0.0, 0.0, -9.81);
+        for k in 0..4000 {
+            let readings: Vec<f64> = axes().iter().map(|e| e.dot(&f_b) + noise.sample(&mut rng)).collect();
+            o.step(k as f64 * 0.005, &readings, &bias, &Vector3::zeros()).unwrap();
+        }
+        let s = o.stats();
+        assert!((6.0..12.0).contains(&s.noise_scale), "{s:?}");
+        let up = f_b.normalize();
+        let err = o.bias_b() - bias;
+        let across = (err - up * up.dot(&err)).norm();
+        let proj = Matrix3::identity() - up * up.transpose();
+        let sigma_across = (proj * o.bias_covariance() * proj).trace().sqrt();
+        assert!(across < 3.0 * sigma_across, "{across:e} against σ {sigma_across:e}; {s:?}");
+        assert!(s.updates > 3500 && s.restarts == 1, "{s:?}");
     }
 
     /// A body that truly turns slowly (0.5 °/s, below the still limit) with
@@ -433,7 +525,7 @@ mod tests {
         for k in 0..3000 {
             let f_b = q_nb.inverse() * g_n;
             let readings: Vec<f64> = axes().iter().map(|e| e.dot(&f_b)).collect();
-            o.step(k as f64 * dt, &readings, &w, &Vector3::zeros(), dt).unwrap();
+            o.step(k as f64 * dt, &readings, &w, &Vector3::zeros()).unwrap();
             q_nb *= UnitQuaternion::from_scaled_axis(w * dt);
         }
         assert!(o.stats().updates > 2500);
@@ -451,16 +543,18 @@ mod tests {
         // samples before the motion are all within 0.5 s of its start or
         // of the rest's, those after it within 0.5 s of its end.
         for k in 0..90 {
-            o.step(k as f64 * dt, &readings, &Vector3::zeros(), &Vector3::zeros(), dt).unwrap();
+            o.step(k as f64 * dt, &readings, &Vector3::zeros(), &Vector3::zeros()).unwrap();
         }
-        o.step(0.9, &readings, &Vector3::new(0.0, 0.1, 0.0), &Vector3::zeros(), dt).unwrap();
+        o.step(0.9, &readings, &Vector3::new(0.0, 0.1, 0.0), &Vector3::zeros()).unwrap();
         for k in 0..40 {
-            o.step(0.91 + k as f64 * dt, &readings, &Vector3::zeros(), &Vector3::zeros(), dt).unwrap();
+            o.step(0.91 + k as f64 * dt, &readings, &Vector3::zeros(), &Vector3::zeros()).unwrap();
         }
         let s = o.stats();
         assert_eq!(s.updates + s.restarts, 0, "{s:?}");
-        assert!(o.step(2.0, &readings, &Vector3::zeros(), &Vector3::zeros(), 0.0).is_err());
-        assert!(o.step(2.0, &readings[..5], &Vector3::zeros(), &Vector3::zeros(), dt).is_err());
-        assert!(o.step(2.0, &readings, &Vector3::zeros(), &Vector3::new(f64::NAN, 0.0, 0.0), dt).is_err());
+        // A time not after the last (1.30 s), a short sample, a NaN rate.
+        assert!(o.step(1.3, &readings, &Vector3::zeros(), &Vector3::zeros()).is_err());
+        assert!(o.step(2.0, &readings[..5], &Vector3::zeros(), &Vector3::zeros()).is_err());
+        assert!(o.step(2.0, &readings, &Vector3::zeros(), &Vector3::new(f64::NAN, 0.0, 0.0)).is_err());
+        assert!(o.step(2.0, &readings, &Vector3::zeros(), &Vector3::zeros()).is_ok());
     }
 }

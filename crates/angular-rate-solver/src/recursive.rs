@@ -485,11 +485,8 @@ impl Recursive {
 /// two sign hypotheses apart on any geometry (SPEC §8; [`crate::sign`]).
 #[inline(always)]
 pub(crate) fn specific_force_transition(x: &Vector9, dt: f64) -> (Matrix3<f64>, Matrix3<f64>) {
-    let (wx, wy, wz) = (x[0], x[1], x[2]);
-    let (fx, fy, fz) = (x[6], x[7], x[8]);
-    let a = Matrix3::new(0.0, -fz, fy, fz, 0.0, -fx, -fy, fx, 0.0) * dt;
-    let b = Matrix3::identity() - Matrix3::new(0.0, -wz, wy, wz, 0.0, -wx, -wy, wx, 0.0) * dt;
-    (a, b)
+    let (w, f) = (x.fixed_rows::<3>(0).into_owned(), x.fixed_rows::<3>(6).into_owned());
+    (f.cross_matrix() * dt, Matrix3::identity() - w.cross_matrix() * dt)
 }
 
 /// `x_lin(θ) = (w_O, ε, W_xx, W_yy, W_zz, W_xy, W_xz, W_yz)` of a state

@@ -136,13 +136,14 @@ impl Mechanization {
         self.earth
     }
 
-    /// The navigation frame's rate against inertial space at the current
-    /// state, `ω_in = ω_ie + ω_en`, in body axes, rad/s: what gyros read on
-    /// a body at rest in that frame (zero on the flat, non-rotating Earth).
-    pub fn frame_rate_b(&self) -> Vector3<f64> {
+    /// The Earth's rate `ω_ie` at the current latitude and attitude, in
+    /// body axes, rad/s: what gyros read on a body at rest on the Earth
+    /// (zero on the flat, non-rotating Earth). The state's velocity does
+    /// not enter: at rest it is zero, whatever the solution says.
+    pub fn earth_rate_b(&self) -> Vector3<f64> {
         let s = &self.state;
-        let local = self.local(s.lat_rad, s.alt_m, &s.v_n);
-        s.q_nb.inverse_transform_vector(&(local.omega_ie_n + local.omega_en_n))
+        let local = self.local(s.lat_rad, s.alt_m, &Vector3::zeros());
+        s.q_nb.inverse_transform_vector(&local.omega_ie_n)
     }
 
     /// Replace the state (for example after an external fix); the Earth model stays.

@@ -77,7 +77,7 @@ impl Strapdown {
         self.mech.state()
     }
 
-    /// The mechanization (its Earth model, its frame rate).
+    /// The mechanization (its Earth model, the Earth's rate in body axes).
     pub fn mechanization(&self) -> &Mechanization {
         &self.mech
     }

@@ -400,10 +400,10 @@ impl Chains {
         Ok(())
     }
 
-    /// The accelerometric chain's navigation-frame rate in body axes at its
-    /// latest state, rad/s (what gyros read at rest in that frame).
-    pub fn frame_rate_b(&self) -> Vector3<f64> {
-        self.accel_ins.mechanization().frame_rate_b()
+    /// The Earth's rate in body axes at the accelerometric chain's latest
+    /// state, rad/s (what gyros read at rest there).
+    pub fn earth_rate_b(&self) -> Vector3<f64> {
+        self.accel_ins.mechanization().earth_rate_b()
     }
 
     /// The rate stage's sign decisions so far (`--no-gyro`).

@@ -44,11 +44,15 @@ pub struct GyroBiasObserved {
     pub restarts: u64,
     /// Samples at rest left out by the χ² gate.
     pub gated: u64,
+    /// The last rest's measurement covariance against the configured
+    /// reading σ's (≥ 1: the scatter measured while settling, if larger).
+    pub noise_scale: f64,
     /// The residual bias at the end of the log, rad/s, array axes (beyond
     /// the calibration's; taken off the gyros).
     pub bias_b_rad_s: [f64; 3],
-    /// Its σ per axis, rad/s (the prior's where no rest saw that axis
-    /// across gravity).
+    /// Its σ per array axis, rad/s: the direction along the last rests'
+    /// gravity, which no rest saw across, keeps most of the prior's
+    /// (0.01 rad/s) and shows in every axis it projects on.
     pub sigma_b_rad_s: [f64; 3],
 }
 
@@ -63,9 +67,8 @@ pub(crate) struct GyroFusion {
     triads: Vec<(Matrix3<f64>, Vector3<f64>)>,
     /// The calibration's accelerometer delay behind the gyros, s.
     delay_s: f64,
-    /// The residual bias from the accelerometers at rest, with the time of
-    /// the last sample it saw.
-    observer: Option<(GravityBiasObserver, Option<f64>)>,
+    /// The residual bias from the accelerometers at rest.
+    observer: Option<GravityBiasObserver>,
 }
 
 impl GyroFusion {
@@ -92,8 +95,9 @@ impl GyroFusion {
         let walk = config.gyro_bias_walk_rad_s_sqrt_s.unwrap_or(DEFAULT_GYRO_BIAS_WALK_RAD_S_SQRT_S);
         let observer = if walk > 0.0 {
             let axes: Vec<Vector3<f64>> = geometry.elements().iter().map(|e| e.axis).collect();
-            // The observer turns the specific force with the gyro reference
-            // (the triads' mean, or the log's own gyro).
+            // The observer turns the specific force with the gyros that
+            // enter the update: the triads' mean (σ/√n), or the log's own
+            // gyro where the array has no triads.
             let gyros = geometry.triads().len().max(1) as f64;
             let observer_config = BiasObserverConfig {
                 bias_walk_rad_s_sqrt_s: walk,
@@ -102,7 +106,7 @@ impl GyroFusion {
             };
             let o = GravityBiasObserver::try_new(observer_config, &axes, reading_sigmas_mps2)
                 .map_err(|e| PipelineError::solver("the gyro-bias observer", e))?;
-            Some((o, None))
+            Some(o)
         } else {
             None
         };
@@ -118,12 +122,13 @@ impl GyroFusion {
 
     /// What the bias observer found, where it ran.
     pub(crate) fn bias_observed(&self) -> Option<GyroBiasObserved> {
-        self.observer.as_ref().map(|(o, _)| {
-            let BiasObserverStats { updates, restarts, gated } = o.stats();
+        self.observer.as_ref().map(|o| {
+            let BiasObserverStats { updates, restarts, gated, noise_scale } = o.stats();
             GyroBiasObserved {
                 updates,
                 restarts,
                 gated,
+                noise_scale,
                 bias_b_rad_s: o.bias_b().into(),
                 sigma_b_rad_s: o.bias_covariance().diagonal().map(f64::sqrt).into(),
             }
@@ -135,25 +140,31 @@ impl GyroFusion {
     /// off here, saturation judged on what the gyro output), else the
     /// reference gyro (which the replay has already corrected by the
     /// calibration's mean bias); the observed residual bias off both,
-    /// after the observer has seen `s` (at rest in the navigation frame,
-    /// whose rate in body axes is `frame_rate_b`).
+    /// after the observer has seen `s` (with the Earth's rate in body axes
+    /// from `earth_rate_b`, asked only when the observer runs). A sample
+    /// with a saturated or non-finite gyro is not shown to the observer.
     pub(crate) fn information(
         &mut self,
         s: &ArraySample,
-        frame_rate_b: &Vector3<f64>,
+        earth_rate_b: impl FnOnce() -> Vector3<f64>,
     ) -> Result<GyroInformation, PipelineError> {
-        let residual = match (&mut self.observer, s.gyro_b_rad_s) {
-            (Some((o, last_time_s)), Some(g)) if !s.gyro_saturated => {
-                if let Some(t0) = *last_time_s {
-                    o.step(s.time_s, &s.readings_mps2, &g, frame_rate_b, s.time_s - t0).map_err(|e| {
+        let residual = match &mut self.observer {
+            None => Vector3::zeros(),
+            Some(o) => {
+                let gyro = match s.imu_gyros_sensor_rad_s.as_slice() {
+                    [] => s.gyro_b_rad_s,
+                    imus => {
+                        let sum: Vector3<f64> = self.triads.iter().zip(imus).map(|((r, b), w)| r * (w - b)).sum();
+                        Some(sum / imus.len() as f64)
+                    }
+                };
+                if let Some(g) = gyro.filter(|g| !s.gyro_saturated && g.iter().all(|x| x.is_finite())) {
+                    o.step(s.time_s, &s.readings_mps2, &g, &earth_rate_b()).map_err(|e| {
                         PipelineError::solver(format!("the gyro-bias observer at t = {} s", s.time_s), e)
                     })?;
                 }
-                *last_time_s = Some(s.time_s);
                 o.bias_b()
             }
-            (Some((o, _)), _) => o.bias_b(),
-            (None, _) => Vector3::zeros(),
         };
         let mut info = GyroInformation { delay_s: self.delay_s, ..GyroInformation::new() };
         let mut add = |axis: Vector3<f64>, raw: f64, bias: f64| {

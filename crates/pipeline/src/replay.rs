@@ -545,7 +545,7 @@ impl Replay {
         r.last_stamp_ns = s.stamp_ns;
         match &mut r.clock {
             None => {
-                let gyro = self.fusion.as_mut().map(|f| f.information(&s, &r.chains.frame_rate_b())).transpose()?;
+                let gyro = self.fusion.as_mut().map(|f| f.information(&s, || r.chains.earth_rate_b())).transpose()?;
                 r.chains.push(s.time_s, s.stamp_ns, &s.readings_mps2, None, gyro.as_ref())?;
                 self.sign.note(&r.chains, s.time_s);
                 r.pending.push_back((s, None));
@@ -754,7 +754,7 @@ impl Replay {
             }
             let Some((s, ages)) = r.clock.as_mut().and_then(ClockStage::pop) else { return Ok(()) };
             self.stats.samples_with_ages += u64::from(ages.is_some());
-            let gyro = self.fusion.as_mut().map(|f| f.information(&s, &r.chains.frame_rate_b())).transpose()?;
+            let gyro = self.fusion.as_mut().map(|f| f.information(&s, || r.chains.earth_rate_b())).transpose()?;
             r.chains.push(s.time_s, s.stamp_ns, &s.readings_mps2, ages.as_deref(), gyro.as_ref())?;
             self.sign.note(&r.chains, s.time_s);
             r.pending.push_back((s, ages));

@@ -297,11 +297,13 @@ fn tilt_deg(q_nb: &nalgebra::UnitQuaternion<f64>, truth: &nalgebra::UnitQuaterni
 
 /// At rest in a tilted pose on the rotating WGS-84 Earth: the tilt of the
 /// fused chain and of the gyro chain against the truth at the last sample,
-/// and the summary.
+/// and the summary. `true_sigma`: the solver told the readings' σ, else
+/// the default (0.01 m/s², half of what these accelerometers have).
 fn fused_at_rest(
     gyros: &GyroErrorSpec,
     bias_walk: Option<f64>,
     duration_s: f64,
+    true_sigma: bool,
 ) -> (f64, f64, nalgebra::Vector3<f64>, Summary) {
     let geometry = ArrayGeometry::cube_corner_triads(0.05).unwrap();
     let scenario = Scenario::from_toml_str(&format!(
@@ -312,7 +314,7 @@ fn fused_at_rest(
     let mut sim = Simulation::try_new(truth(), geometry.clone(), &ErrorSpec::realistic(), gyros, 200.0, 7).unwrap();
     let config = ReplayConfig {
         solver: Some(SolverChoice::Fused),
-        reading_sigma_mps2: Some(ErrorSpec::realistic().noise_density_mps2_per_sqrt_hz * 200f64.sqrt()),
+        reading_sigma_mps2: true_sigma.then(|| ErrorSpec::realistic().noise_density_mps2_per_sqrt_hz * 200f64.sqrt()),
         gyro_bias_walk_rad_s_sqrt_s: bias_walk,
         ..ReplayConfig::default()
     };
@@ -333,25 +335,30 @@ fn fused_at_rest(
 /// gyros' bias would turn it, so the fused chain's tilt stays a small
 /// fraction of the gyro chain's, which drifts with the bias; with the
 /// observer off (`gyro_bias_walk 0`) the fused chain drifts like the gyro
-/// chain. With ideal gyros on the rotating Earth the Earth's rate is not
-/// taken for a bias: after 60 s the estimate across gravity is below a
-/// quarter of the Earth rate's horizontal part (Ω cos 58° = 3.9e-5 rad/s,
-/// which a frame rate left out would put there in full).
+/// chain. The same with the default reading σ, half the true one: the
+/// observer measures the scatter while settling and is not driven off.
+/// With ideal gyros on the rotating Earth the Earth's rate is not taken
+/// for a bias: after 60 s the estimate across gravity is below a quarter
+/// of the Earth rate's horizontal part (Ω cos 58° = 3.9e-5 rad/s, which an
+/// Earth rate left out would put there in full); what the observer's own
+/// noise costs a bias-free gyro then stays below 0.2° (measured 0.1°).
 #[test]
 fn val_fused_observes_the_gyro_bias_at_rest() {
-    let (fused, gyro, _, summary) = fused_at_rest(&GyroErrorSpec::realistic(), None, 20.0);
-    let observed = summary.gyro_bias_observed.expect("the observer ran");
-    println!("MEMS gyros, 20 s: tilt fused {fused:.4}°, gyro chain {gyro:.4}°; {observed:?}");
-    assert!(gyro > 1.0, "the gyro chain should drift with the bias: {gyro}°");
-    assert!(fused < 0.15 * gyro, "fused {fused}° against the gyro chain's {gyro}°");
-    assert!(observed.updates > 3000 && observed.restarts == 1, "{observed:?}");
-    let (fused_off, gyro_off, _, summary) = fused_at_rest(&GyroErrorSpec::realistic(), Some(0.0), 20.0);
-    assert!(summary.gyro_bias_observed.is_none());
-    assert_eq!(gyro_off, gyro);
-    assert!(fused_off > 0.7 * gyro, "without the observer fused {fused_off}°, gyro chain {gyro}°");
+    for true_sigma in [true, false] {
+        let (fused, gyro, _, summary) = fused_at_rest(&GyroErrorSpec::realistic(), None, 20.0, true_sigma);
+        let observed = summary.gyro_bias_observed.expect("the observer ran");
+        println!("MEMS gyros, 20 s, true σ {true_sigma}: tilt fused {fused:.4}°, gyro chain {gyro:.4}°; {observed:?}");
+        assert!(gyro > 1.0, "the gyro chain should drift with the bias: {gyro}°");
+        assert!(fused < 0.15 * gyro, "fused {fused}° against the gyro chain's {gyro}°");
+        assert!(observed.updates > 3000 && observed.restarts == 1, "{observed:?}");
+        let (fused_off, gyro_off, _, summary) = fused_at_rest(&GyroErrorSpec::realistic(), Some(0.0), 20.0, true_sigma);
+        assert!(summary.gyro_bias_observed.is_none());
+        assert_eq!(gyro_off, gyro);
+        assert!(fused_off > 0.7 * gyro, "without the observer fused {fused_off}°, gyro chain {gyro}°");
+    }
 
     // A navigation-grade gyro's bias walk (1e-7 rad/s/√s).
-    let (fused, gyro, down_b, summary) = fused_at_rest(&GyroErrorSpec::ideal(), Some(1e-7), 60.0);
+    let (fused, gyro, down_b, summary) = fused_at_rest(&GyroErrorSpec::ideal(), Some(1e-7), 60.0, true);
     let b = nalgebra::Vector3::from(summary.gyro_bias_observed.unwrap().bias_b_rad_s);
     let across = (b - down_b * down_b.dot(&b)).norm();
     let earth_horizontal = 7.292115e-5 * 58f64.to_radians().cos();
@@ -359,5 +366,6 @@ fn val_fused_observes_the_gyro_bias_at_rest() {
         "ideal gyros, 60 s: tilt fused {fused:.4}°, gyro chain {gyro:.4}°; bias across gravity {across:.2e} rad/s"
     );
     assert!(gyro < 1e-3, "{gyro}");
+    assert!(fused < 0.2, "the observer's noise cost a bias-free gyro {fused}°");
     assert!(across < 0.25 * earth_horizontal, "{across:e} rad/s across gravity against Ω cos L {earth_horizontal:e}");
 }
