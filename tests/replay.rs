@@ -434,3 +434,22 @@ fn regress_replay_without_a_position_runs_in_a_lab_frame() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `--level` on a log whose truth is the initial state: ignored with a
+/// note, but a bad number of seconds is still refused by name.
+#[test]
+fn regress_a_bad_level_is_refused_even_where_the_truth_starts_the_replay() {
+    let dir = scratch("level-truth");
+    let log = dir.join("log.mcap");
+    simulate(&dir, REST_5S, "six_radial_rho0.1.toml", "200", &[], &log);
+    let o = abins(&["replay", s(&log), "--level", "2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(stderr(&o).matches("--level ignored").count(), 1, "{}", stderr(&o));
+    for bad in ["0", "-1", "nan"] {
+        let level = format!("--level={bad}");
+        let o = abins(&["replay", s(&log), "--quiet", &level]);
+        assert!(!o.status.success());
+        assert!(stderr(&o).contains("--level) needs a positive number of seconds"), "{bad}: {}", stderr(&o));
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

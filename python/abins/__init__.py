@@ -105,9 +105,17 @@ def solve(geometry: Geometry, readings, dt_s: Optional[float] = None, *, stamp_n
         stamps = np.arange(n, dtype=np.int64) * step
         first = float(dt_s)
     else:
+        stamp_ns = np.asarray(stamp_ns)
+        if stamp_ns.dtype.kind not in "iu":
+            raise ConfigError(f"stamp_ns: integer nanoseconds expected, got dtype {stamp_ns.dtype}")
         stamps = np.ascontiguousarray(stamp_ns, dtype=np.int64)
         first = None
-    rate = None if initial_rate is None else [float(x) for x in np.asarray(initial_rate, dtype=np.float64).reshape(3)]
+    rate = None
+    if initial_rate is not None:
+        rate = np.asarray(initial_rate, dtype=np.float64)
+        if rate.shape != (3,):
+            raise ConfigError(f"initial_rate: expected 3 values (rad/s), got shape {rate.shape}")
+        rate = [float(x) for x in rate]
     return _abins.solve(geometry, readings, stamps, first, rate, calibration, bool(covariance),
                         _options_json(options))
 

@@ -54,7 +54,8 @@ pub(crate) fn py_err(e: abins_pipeline::PipelineError) -> PyErr {
     let text = message(&e);
     match e {
         E::Config(_) => ConfigError::new_err(text),
-        E::Io(_) => InputError::new_err(text),
+        // A file, or the samples read from one (a bad row, a truncated log).
+        E::Io(_) | E::Source(_) => InputError::new_err(text),
         _ => DataError::new_err(text),
     }
 }

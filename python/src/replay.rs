@@ -4,8 +4,8 @@ use crate::arrays::matrix;
 use crate::{InputError, py_err};
 use abins_navigation::{EarthModel, STANDARD_GRAVITY_MPS2};
 use abins_pipeline::{
-    FrameConvention, InitialValues, LAB_FRAME_NOTE, OutputOptions, PipelineError, ReplayFiles, Solved,
-    TIMESERIES_COLUMNS, replay_log_into, replay_start, timeseries_values,
+    FrameConvention, InitialValues, OutputOptions, PipelineError, ReplayFiles, Solved, TIMESERIES_COLUMNS,
+    replay_log_into, replay_start, timeseries_values,
 };
 use abins_sensor_model::{ArraySample, SampleSource};
 use nalgebra::Vector3;
@@ -68,27 +68,14 @@ pub fn replay_arrays<'py>(
     let input = path.display().to_string();
     let run = py.detach(|| -> Result<(Vec<f64>, String, Vec<String>), PipelineError> {
         let log = files.open_log()?;
-        let mut notes = Vec::new();
         let start = replay_start(&values_of(&initial), level_s, &files, log.truth.is_some())?;
-        if let (Some((r, p)), Some(s)) = (start.levelled, level_s) {
-            notes.push(format!(
-                "levelled from the first {s} s: roll {:.4} deg, pitch {:.4} deg",
-                r.to_degrees(),
-                p.to_degrees()
-            ));
-        }
-        if start.initial.is_none() && level_s.is_some() {
-            notes.push("note: level ignored: the initial state is the log's truth (give one to level it)".into());
-        }
-        if start.lab {
-            notes.push(format!("note: {LAB_FRAME_NOTE}"));
-            // The CLI's --gravity-mps2: here the flat Earth's own, if given.
-            let gravity_mps2 = match config.earth {
-                EarthModel::FlatLocal { gravity_mps2 } => gravity_mps2,
-                _ => STANDARD_GRAVITY_MPS2,
-            };
-            config.earth = EarthModel::FlatLocal { gravity_mps2 };
-        }
+        let mut notes = start.notes(level_s);
+        // The CLI's --gravity-mps2: here the flat Earth's own, if given.
+        let lab_gravity_mps2 = match config.earth {
+            EarthModel::FlatLocal { gravity_mps2 } => gravity_mps2,
+            _ => STANDARD_GRAVITY_MPS2,
+        };
+        config.earth = start.earth(config.earth, lab_gravity_mps2);
         let mut rows = Vec::new();
         let mut collect = |s: &Solved<'_>| {
             rows.extend_from_slice(&timeseries_values(s));

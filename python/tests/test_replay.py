@@ -89,8 +89,8 @@ def test_bad_files_raise_with_the_clis_message(cli, tmp_path, six_radial_log):
     geometry = abins.Geometry.from_toml(ROOT / "fixtures" / "geometry" / "six_radial_rho0.1.toml")
     for path, extra, kind in [
         (tmp_path / "missing.mcap", [], abins.InputError),
-        (truncated, [], abins.AbinsError),
-        (bad_csv, ["--geometry", geometry.path, "--lat", "50", "--lon", "10"], abins.AbinsError),
+        (truncated, [], abins.InputError),
+        (bad_csv, ["--geometry", geometry.path, "--lat", "50", "--lon", "10"], abins.InputError),
     ]:
         expected = cli_message(cli, "replay", path, "--quiet", *extra)
         kwargs = {"geometry": geometry, "lat": 50, "lon": 10} if extra else {}

@@ -45,7 +45,10 @@ def test_solve_on_a_uniform_interval_and_its_flags(triads_log):
     assert np.isfinite(a["epsilon_b_rad_s2"]).all()
     with pytest.raises(abins.ConfigError, match="dt_s"):
         abins.solve(geometry, data["readings_mps2"][:5], dt_s=True)
-    assert abins.solve(geometry, data["readings_mps2"][:5], dt_s=np.float32(0.005), solver="lsq")
+    # A numpy scalar interval is an interval (float32 0.005 is 0.004999999888 s).
+    np.testing.assert_array_equal(
+        abins.solve(geometry, data["readings_mps2"][:5], dt_s=np.float32(0.005), solver="lsq")["omega_ib_b_rad_s"],
+        abins.solve(geometry, data["readings_mps2"][:5], dt_s=float(np.float32(0.005)), solver="lsq")["omega_ib_b_rad_s"])
 
 
 def test_closed_form_has_no_epsilon_and_no_gyro_runs_as_the_replay(six_radial_log, triads_log):
@@ -60,13 +63,19 @@ def test_closed_form_has_no_epsilon_and_no_gyro_runs_as_the_replay(six_radial_lo
         s = abins.solve(g, data["readings_mps2"], stamp_ns=data["stamp_ns"], initial_rate=data["gyro_b_rad_s"][0],
                         no_gyro=True)
         ts, _ = abins.replay(path, as_frame=False, quiet=True, no_gyro=True)
-        np.testing.assert_array_equal(s["omega_ib_b_rad_s"][:, 0], ts["wx_accel"])
+        np.testing.assert_array_equal(s["omega_ib_b_rad_s"], np.column_stack([ts["wx_accel"], ts["wy_accel"],
+                                                                             ts["wz_accel"]]))
     with pytest.raises(abins.ConfigError, match="needs the gyros"):
         abins.solve(g, data["readings_mps2"][:5], dt_s=0.005, solver="fused")
 
 
 def test_solve_rejects_bad_input(triads_log):
     geometry = abins.Geometry.from_mcap(triads_log)
+    readings = np.zeros((3, len(geometry)))
+    with pytest.raises(abins.ConfigError, match="integer nanoseconds"):
+        abins.solve(geometry, readings, stamp_ns=np.array([0.0, 1e6, 2e6]))
+    with pytest.raises(abins.ConfigError, match="initial_rate: expected 3 values"):
+        abins.solve(geometry, readings, dt_s=1e-3, initial_rate=[1.0, 2.0])
     with pytest.raises(abins.ConfigError, match=r"expected shape \(N, 24\)"):
         abins.solve(geometry, np.zeros((10, 23)), dt_s=0.01)
     with pytest.raises(abins.ConfigError, match="exactly one"):

@@ -90,5 +90,5 @@ def test_strapdown_rejects_bad_input(trajectory):
     with pytest.raises(abins.ConfigError, match="earth"):
         abins.strapdown(imu, ref.iloc[0], earth="moon")
     backwards = imu.iloc[::-1]
-    with pytest.raises(abins.DataError, match="gyro"):
+    with pytest.raises(abins.DataError, match="is not after the previous sample time"):
         abins.strapdown(backwards, ref.iloc[0])

@@ -80,11 +80,7 @@ pub fn level(
 
 /// The note levelling prints (angles in rad).
 pub fn say_levelled(seconds: f64, roll: f64, pitch: f64) {
-    eprintln!(
-        "levelled from the first {seconds} s: roll {:.4} deg, pitch {:.4} deg",
-        roll.to_degrees(),
-        pitch.to_degrees()
-    );
+    eprintln!("{}", abins_pipeline::levelled_note(seconds, roll, pitch));
 }
 
 impl InitArgs {

@@ -182,18 +182,10 @@ pub fn replay(a: &Args, quiet: bool) -> anyhow::Result<Summary> {
     // the start: the rate and the attitude do not depend on it.
     let use_truth = log.truth.is_some() && a.init.init.is_none();
     let start = abins_pipeline::replay_start(&a.init.values()?, a.level, &files, use_truth)?;
-    if let (Some((roll, pitch)), false) = (start.levelled, quiet) {
-        super::init::say_levelled(a.level.unwrap_or_default(), roll, pitch);
+    for note in start.notes(a.level).iter().filter(|_| !quiet) {
+        eprintln!("{note}");
     }
-    if start.initial.is_none() && a.level.is_some() && !quiet {
-        eprintln!("note: --level ignored: the initial state is the log's truth (give one to level it)");
-    }
-    if start.lab {
-        if !quiet {
-            eprintln!("note: {}", abins_pipeline::LAB_FRAME_NOTE);
-        }
-        config.earth = abins_navigation::EarthModel::FlatLocal { gravity_mps2: a.earth.gravity_mps2 };
-    }
+    config.earth = start.earth(config.earth, a.earth.gravity_mps2);
     let initial = start.initial;
     let extra: Vec<&Path> = a.init.init.as_deref().into_iter().collect();
     let progress = progress_bar(quiet, log.expected_samples)?;

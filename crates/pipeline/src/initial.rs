@@ -5,7 +5,7 @@
 
 use crate::{PipelineError, ReplayFiles};
 use abins_attitude::quat_from_euler;
-use abins_navigation::NavState;
+use abins_navigation::{EarthModel, NavState};
 use nalgebra::Vector3;
 
 /// Initial-state values as given (CLI flags over an init file, or Python
@@ -94,10 +94,47 @@ pub struct ReplayStart {
     /// The initial state; `None`: the truth the log embeds, at its first sample.
     pub initial: Option<NavState>,
     /// No latitude and longitude given: a flat-Earth lab frame at the start
-    /// ([`LAB_FRAME_NOTE`]); the caller replays with `EarthModel::FlatLocal`.
+    /// ([`LAB_FRAME_NOTE`]; replay over [`ReplayStart::earth`]).
     pub lab: bool,
     /// Roll and pitch levelled from the first seconds at rest, rad.
     pub levelled: Option<(f64, f64)>,
+}
+
+impl ReplayStart {
+    /// What the replay says once about where it starts (the CLI prints
+    /// each on stderr, the bindings issue them as warnings); `level_s` as
+    /// given to [`replay_start`].
+    pub fn notes(&self, level_s: Option<f64>) -> Vec<String> {
+        let mut notes = Vec::new();
+        if let (Some((roll, pitch)), Some(s)) = (self.levelled, level_s) {
+            notes.push(levelled_note(s, roll, pitch));
+        }
+        if self.initial.is_none() && level_s.is_some() {
+            notes.push("note: --level ignored: the initial state is the log's truth (give one to level it)".into());
+        }
+        if self.lab {
+            notes.push(format!("note: {LAB_FRAME_NOTE}"));
+        }
+        notes
+    }
+
+    /// The Earth to replay over: `earth`, or in a lab frame the flat,
+    /// non-rotating one with gravity `lab_gravity_mps2`.
+    pub fn earth(&self, earth: EarthModel, lab_gravity_mps2: f64) -> EarthModel {
+        match self.lab {
+            true => EarthModel::FlatLocal { gravity_mps2: lab_gravity_mps2 },
+            false => earth,
+        }
+    }
+}
+
+/// What levelling says: over how many seconds, and the roll and pitch (rad).
+pub fn levelled_note(seconds: f64, roll_rad: f64, pitch_rad: f64) -> String {
+    format!(
+        "levelled from the first {seconds} s: roll {:.4} deg, pitch {:.4} deg",
+        roll_rad.to_degrees(),
+        pitch_rad.to_degrees()
+    )
 }
 
 /// What a replay in a lab frame says once.
@@ -114,6 +151,8 @@ pub fn replay_start(
     files: &ReplayFiles,
     has_truth: bool,
 ) -> Result<ReplayStart, PipelineError> {
+    // A bad --level is refused whether or not the truth makes it moot.
+    level_s.map(check_level_seconds).transpose()?;
     if !values.any() && has_truth {
         return Ok(ReplayStart { initial: None, lab: false, levelled: None });
     }

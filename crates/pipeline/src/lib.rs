@@ -91,7 +91,7 @@ pub use error::PipelineError;
 pub use fusion::{
     DEFAULT_GYRO_BIAS_WALK_RAD_S_SQRT_S, DEFAULT_GYRO_SCALE_SIGMA, DEFAULT_GYRO_SIGMA_RAD_S, GyroBiasObserved,
 };
-pub use initial::{Initial, InitialValues, LAB_FRAME_NOTE, ReplayStart, replay_start};
+pub use initial::{Initial, InitialValues, LAB_FRAME_NOTE, ReplayStart, levelled_note, replay_start};
 pub use log::{Log, LogReader};
 pub use outputs::{
     DEFAULT_DISPLAY_RATE_HZ, FrameConvention, McapSink, NavMcapWriter, OutputOptions, Outputs, ReplayFiles,

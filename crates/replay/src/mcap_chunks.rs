@@ -514,6 +514,7 @@ fn write_summary(
 
 #[cfg(test)]
 mod tests {
+    use super::CHUNK_BYTES;
     use crate::McapOut;
     use crate::ros2::{Header, NavSatFix, RosMessage, Time, Vector3Stamped};
     use nalgebra::Vector3;
@@ -534,7 +535,9 @@ mod tests {
         // A channel that never gets a message: in the summary, in no index.
         out.channel::<Vector3Stamped>("/c").unwrap();
         out.metadata("note", BTreeMap::from([("k".to_owned(), "v".to_owned())])).unwrap();
-        let n = 120_000u64;
+        // Enough messages (with their share of /b, about 100 bytes each)
+        // for three chunks whatever the chunk size.
+        let n = (3 * CHUNK_BYTES / 100) as u64;
         let header = |t: u64| Header { stamp: Time::from_nanos(t as i64).unwrap(), frame_id: "f".into() };
         for i in 0..n {
             let t = 1_000 + 10 * i;
