@@ -35,40 +35,6 @@ pub fn read_text(path: &Path, max_bytes: u64, what: &str) -> Result<String, Repl
     })
 }
 
-/// A reader that fails once a line grows beyond [`MAX_CSV_LINE_BYTES`]
-/// (for the CSV readers, which would otherwise buffer a whole endless
-/// record).
-#[derive(Debug)]
-pub(crate) struct LineCapped<R> {
-    inner: R,
-    line_bytes: usize,
-}
-
-impl<R> LineCapped<R> {
-    pub(crate) fn new(inner: R) -> Self {
-        LineCapped { inner, line_bytes: 0 }
-    }
-}
-
-impl<R: Read> Read for LineCapped<R> {
-    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
-        let n = self.inner.read(buf)?;
-        // Lines that end inside this read are shorter than the read; only
-        // the one still open can grow without bound.
-        self.line_bytes = match buf[..n].iter().rposition(|&b| b == b'\n') {
-            Some(i) => n - i - 1,
-            None => self.line_bytes + n,
-        };
-        if self.line_bytes > MAX_CSV_LINE_BYTES {
-            return Err(std::io::Error::new(
-                std::io::ErrorKind::InvalidData,
-                format!("a line longer than {MAX_CSV_LINE_BYTES} bytes: not a CSV log"),
-            ));
-        }
-        Ok(n)
-    }
-}
-
 /// A time in decimal seconds (`1600000000.016000123`, `-2.5`, `3e-3`) as
 /// integer nanoseconds, exactly where the text has at most nine decimals
 /// (f64 would be about 240 ns off at today's epoch times); `None` if it is

@@ -3,21 +3,18 @@
 //! optionally `gyro_x,gyro_y,gyro_z` (rad/s, array axes) as the gyro-based
 //! truth. Streamed row by row.
 
+use crate::csv_rows::CsvRows;
 use crate::error::ReplayError;
 use abins_sensor_model::{ArraySample, SampleSource};
 use nalgebra::Vector3;
-use std::fs::File;
-use std::io::BufReader;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Streaming reader of an array CSV log.
 pub struct CsvArrayReader {
-    path: PathBuf,
-    reader: csv::Reader<crate::bounded::LineCapped<BufReader<File>>>,
+    rows: CsvRows,
     time_col: usize,
     accel_cols: Vec<usize>,
     gyro_cols: Option<[usize; 3]>,
-    record: csv::StringRecord,
     previous_stamp_ns: Option<i64>,
     names: Vec<String>,
 }
@@ -25,7 +22,7 @@ pub struct CsvArrayReader {
 impl std::fmt::Debug for CsvArrayReader {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("CsvArrayReader")
-            .field("path", &self.path)
+            .field("path", &self.rows.path())
             .field("accelerometers", &self.accel_cols.len())
             .finish()
     }
@@ -35,13 +32,8 @@ impl CsvArrayReader {
     /// Open `path`; it must have `time` and exactly `elements` accelerometer
     /// columns (every column that is not `time` or `gyro_*`).
     pub fn open(path: &Path, elements: usize) -> Result<Self, ReplayError> {
-        let file = File::open(path).map_err(|source| ReplayError::Io { path: path.to_owned(), error: source })?;
-        let mut reader = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
-            .from_reader(crate::bounded::LineCapped::new(BufReader::new(file)));
+        let (rows, names) = CsvRows::open(path)?;
         let header_err = |message: String| ReplayError::Header { path: path.to_owned(), message };
-        let headers = reader.headers().map_err(|e| header_err(e.to_string()))?.clone();
-        let names: Vec<String> = headers.iter().map(str::to_owned).collect();
         let time_col = names.iter().position(|h| h == "time").ok_or_else(|| header_err("no `time` column".into()))?;
         let gyro: Vec<Option<usize>> =
             ["gyro_x", "gyro_y", "gyro_z"].iter().map(|g| names.iter().position(|h| h == g)).collect();
@@ -58,16 +50,7 @@ impl CsvArrayReader {
                 accel_cols.len()
             )));
         }
-        Ok(CsvArrayReader {
-            path: path.to_owned(),
-            reader,
-            time_col,
-            accel_cols,
-            gyro_cols,
-            record: csv::StringRecord::new(),
-            previous_stamp_ns: None,
-            names,
-        })
+        Ok(CsvArrayReader { rows, time_col, accel_cols, gyro_cols, previous_stamp_ns: None, names })
     }
 
     /// Whether the log has gyro columns.
@@ -79,37 +62,21 @@ impl CsvArrayReader {
     /// non-finite or missing fields and times that do not increase are
     /// errors naming the line.
     pub fn next_row_into(&mut self, out: &mut ArraySample) -> Result<bool, ReplayError> {
-        let more = self.reader.read_record(&mut self.record).map_err(|e| ReplayError::Row {
-            path: self.path.clone(),
-            line: e.position().map_or(0, |p| p.line()),
-            message: e.to_string(),
-        })?;
-        if !more {
+        let Some(row) = self.rows.next()? else {
             return Ok(false);
-        }
-        let line = self.record.position().map_or(0, |p| p.line());
-        let field = |col: usize| -> Result<f64, ReplayError> {
-            let err = |message: String| ReplayError::Row { path: self.path.clone(), line, message };
-            let name = &self.names[col];
-            let text = self.record.get(col).ok_or_else(|| err(format!("missing field `{name}`")))?;
-            let x: f64 = text.parse().map_err(|_| err(format!("`{name}` = {text:?} is not a number")))?;
-            if x.is_finite() { Ok(x) } else { Err(err(format!("`{name}` = {text} is not finite"))) }
         };
+        let names = &self.names;
+        let field = |col: usize| row.finite(col, &names[col]);
         let time_s = field(self.time_col)?;
-        let time_text = self.record.get(self.time_col).unwrap_or("");
-        let stamp_ns = crate::bounded::parse_stamp_ns(time_text).ok_or_else(|| ReplayError::Row {
-            path: self.path.clone(),
-            line,
-            message: format!("time {time_text:?} is not a time in seconds within ±292 years"),
-        })?;
+        let time_text = row.get(self.time_col).unwrap_or("");
+        let stamp_ns = crate::bounded::parse_stamp_ns(time_text)
+            .ok_or_else(|| row.error(format!("time {time_text:?} is not a time in seconds within ±292 years")))?;
         if let Some(prev) = self.previous_stamp_ns
             && stamp_ns <= prev
         {
-            return Err(ReplayError::Row {
-                path: self.path.clone(),
-                line,
-                message: format!("time {time_text} s does not increase (previous row: {} s)", prev as f64 * 1e-9),
-            });
+            return Err(
+                row.error(format!("time {time_text} s does not increase (previous row: {} s)", prev as f64 * 1e-9))
+            );
         }
         out.readings_mps2.clear();
         for &c in &self.accel_cols {
@@ -140,7 +107,7 @@ impl SampleSource for CsvArrayReader {
 mod tests {
     use super::*;
 
-    fn temp(name: &str, content: &str) -> PathBuf {
+    fn temp(name: &str, content: &str) -> std::path::PathBuf {
         let dir = std::env::temp_dir().join(format!("abins-csv-array-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let p = dir.join(name);

@@ -4,12 +4,11 @@
 //! `theta_x,theta_y,theta_z` (rad) with `dv_x,dv_y,dv_z` (m/s) over the
 //! interval ending at `time`. Other columns are ignored; column order is free.
 
+use crate::csv_rows::CsvRows;
 use crate::error::ReplayError;
 use abins_attitude::{IncrementSample, RateSample};
 use nalgebra::Vector3;
-use std::fs::File;
-use std::io::BufReader;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// One row of an IMU log.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -40,35 +39,20 @@ pub enum ImuForm {
 }
 
 /// Streaming reader of an IMU CSV log (constant memory).
+#[derive(Debug)]
 pub struct ImuCsvReader {
-    path: PathBuf,
-    reader: csv::Reader<crate::bounded::LineCapped<BufReader<File>>>,
+    rows: CsvRows,
     form: ImuForm,
     /// Column indices: time, then six value columns.
     columns: [usize; 7],
-    /// Reused for every row: no allocation per row once it has grown.
-    record: csv::ByteRecord,
     previous_time_s: Option<f64>,
-}
-
-impl std::fmt::Debug for ImuCsvReader {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("ImuCsvReader").field("path", &self.path).field("form", &self.form).finish()
-    }
 }
 
 impl ImuCsvReader {
     /// Open `path` and read its header row.
     pub fn open(path: &Path) -> Result<Self, ReplayError> {
-        let io = |source| ReplayError::Io { path: path.to_owned(), error: source };
-        let file = File::open(path).map_err(io)?;
-        // Fields are trimmed in `next_record` (csv's field trimming builds a
-        // new record per row, which dominated the reading time).
-        let mut reader = csv::ReaderBuilder::new()
-            .trim(csv::Trim::Headers)
-            .from_reader(crate::bounded::LineCapped::new(BufReader::new(file)));
+        let (rows, headers) = CsvRows::open(path)?;
         let header_err = |message: String| ReplayError::Header { path: path.to_owned(), message };
-        let headers = reader.headers().map_err(|e| header_err(e.to_string()))?.clone();
         let find = |name: &str| headers.iter().position(|h| h == name);
         let rates = ["gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z"];
         let increments = ["theta_x", "theta_y", "theta_z", "dv_x", "dv_y", "dv_z"];
@@ -97,14 +81,7 @@ impl ImuCsvReader {
         };
         let mut columns = [time; 7];
         columns[1..].copy_from_slice(&values);
-        Ok(ImuCsvReader {
-            path: path.to_owned(),
-            reader,
-            form,
-            columns,
-            record: csv::ByteRecord::new(),
-            previous_time_s: None,
-        })
+        Ok(ImuCsvReader { rows, form, columns, previous_time_s: None })
     }
 
     /// Rates or increments.
@@ -114,61 +91,26 @@ impl ImuCsvReader {
 
     /// The file being read.
     pub fn path(&self) -> &Path {
-        &self.path
+        self.rows.path()
     }
 
     /// The next record, `Ok(None)` at the end of the file. Rows whose time
     /// does not increase, with missing fields, or with non-numeric or
     /// non-finite values are errors naming the line.
     pub fn next_record(&mut self) -> Result<Option<ImuRecord>, ReplayError> {
-        let start = self.reader.position().clone();
-        let more = self.reader.read_byte_record(&mut self.record).map_err(|e| {
-            let line = e.position().map_or(0, |p| p.line());
-            ReplayError::Row { path: self.path.clone(), line, message: e.to_string() }
-        })?;
-        if !more {
+        let names = column_names(self.form);
+        let Some(row) = self.rows.next()? else {
             return Ok(None);
-        }
-        let line = self.record.position().map_or(0, |p| p.line());
-        let row_err = |message: String| ReplayError::Row { path: self.path.clone(), line, message };
-        // The whole row must be UTF-8, as it was when rows were read as
-        // `csv::StringRecord`s. Nearly every log is ASCII: then the row is
-        // one `str` and each field a slice of it, no check per field.
-        let row = self.record.as_slice();
-        let ascii_row = if row.is_ascii() {
-            std::str::from_utf8(row).ok()
-        } else if self.record.iter().any(|f| std::str::from_utf8(f).is_err()) {
-            return Err(self.utf8_error(&start));
-        } else {
-            None
         };
         let mut v = [0.0; 7];
-        for (k, (&col, out)) in self.columns.iter().zip(v.iter_mut()).enumerate() {
-            let name = || self.column_name(k);
-            let missing = || row_err(format!("missing field `{}`", name()));
-            // Trimmed as `str::trim` does (Unicode white space), as
-            // `csv::Trim::All` did for string records.
-            let field = match ascii_row {
-                Some(row) => {
-                    let range = self.record.range(col).ok_or_else(missing)?;
-                    trim_ascii_white(row.get(range).ok_or_else(missing)?)
-                }
-                None => {
-                    let bytes = self.record.get(col).ok_or_else(missing)?;
-                    std::str::from_utf8(bytes).map_err(|_| self.utf8_error(&start))?.trim()
-                }
-            };
-            let x: f64 = field.parse().map_err(|_| row_err(format!("`{}` = {field:?} is not a number", name())))?;
-            if !x.is_finite() {
-                return Err(row_err(format!("`{}` = {field} is not finite", name())));
-            }
-            *out = x;
+        for ((&col, out), name) in self.columns.iter().zip(v.iter_mut()).zip(names) {
+            *out = row.finite(col, name)?;
         }
         let time_s = v[0];
         if let Some(prev) = self.previous_time_s
             && time_s <= prev
         {
-            return Err(row_err(format!("time {time_s} s does not increase (previous row: {prev} s)")));
+            return Err(row.error(format!("time {time_s} s does not increase (previous row: {prev} s)")));
         }
         self.previous_time_s = Some(time_s);
         let a = Vector3::new(v[1], v[2], v[3]);
@@ -178,66 +120,19 @@ impl ImuCsvReader {
             ImuForm::Increments => ImuRecord::Increment(IncrementSample { time_s, dtheta_b: a, dv_b: b }),
         }))
     }
-
-    /// The error `csv::Reader::read_record` gave for a row that is not
-    /// UTF-8 (same text: field index and byte offset within the
-    /// ASCII-trimmed field, position of the row's start).
-    fn utf8_error(&self, start: &csv::Position) -> ReplayError {
-        let mut trimmed = self.record.clone();
-        trimmed.trim();
-        let message = match csv::StringRecord::from_byte_record(trimmed) {
-            Err(e) => format!(
-                "CSV parse error: record {} (line {}, field: {}, byte: {}): {}",
-                start.record(),
-                start.line(),
-                e.utf8_error().field(),
-                start.byte(),
-                e.utf8_error()
-            ),
-            // Unreachable: only called for a row that is not UTF-8.
-            Ok(_) => "invalid utf-8".to_owned(),
-        };
-        ReplayError::Row { path: self.path.clone(), line: start.line(), message }
-    }
-
-    fn column_name(&self, k: usize) -> &'static str {
-        const RATES: [&str; 7] = ["time", "gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z"];
-        const INCS: [&str; 7] = ["time", "theta_x", "theta_y", "theta_z", "dv_x", "dv_y", "dv_z"];
-        match self.form {
-            ImuForm::Rates => RATES[k],
-            ImuForm::Increments => INCS[k],
-        }
-    }
 }
 
-/// `text.trim()` for ASCII `text` (white space: space and `\t`..=`\r`, as
-/// `char::is_whitespace` has it below U+0080), without decoding chars.
-fn trim_ascii_white(text: &str) -> &str {
-    let white = |b: &u8| matches!(b, b' ' | b'\t'..=b'\r');
-    let bytes = text.as_bytes();
-    let start = bytes.iter().position(|b| !white(b)).unwrap_or(bytes.len());
-    let end = bytes.iter().rposition(|b| !white(b)).map_or(start, |i| i + 1);
-    text.get(start..end).unwrap_or(text)
+/// The seven columns read, in `ImuCsvReader::columns` order.
+fn column_names(form: ImuForm) -> [&'static str; 7] {
+    match form {
+        ImuForm::Rates => ["time", "gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z"],
+        ImuForm::Increments => ["time", "theta_x", "theta_y", "theta_z", "dv_x", "dv_y", "dv_z"],
+    }
 }
 
 impl Iterator for ImuCsvReader {
     type Item = Result<ImuRecord, ReplayError>;
     fn next(&mut self) -> Option<Self::Item> {
         self.next_record().transpose()
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::trim_ascii_white;
-
-    #[test]
-    fn ascii_trim_is_str_trim() {
-        for a in 0u8..0x80 {
-            for b in 0u8..0x80 {
-                let text: String = [a as char, b as char, '1', b as char, a as char].iter().collect();
-                assert_eq!(trim_ascii_white(&text), text.trim(), "{text:?}");
-            }
-        }
     }
 }

@@ -6,6 +6,7 @@ pub mod cdr;
 mod csv_array;
 mod csv_imu;
 mod csv_nav;
+mod csv_rows;
 mod error;
 mod export;
 mod geometry_file;
