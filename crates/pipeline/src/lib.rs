@@ -73,6 +73,7 @@ mod fusion;
 mod initial;
 mod log;
 mod outputs;
+mod read_ahead;
 pub mod replay;
 mod report;
 pub mod simulate;

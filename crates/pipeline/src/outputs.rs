@@ -601,7 +601,7 @@ pub fn replay_log_into(
         .collect();
     inputs.extend_from_slice(extra_inputs);
     abins_replay::refuse_clobbering(&inputs, files.out.as_deref().as_slice(), files.report.as_deref().as_slice())?;
-    let Log { path, geometry, truth, timing, mut reader, .. } = log;
+    let Log { path, geometry, truth, timing, reader, .. } = log;
     let calibration: Option<Calibration> = match &files.calibration {
         Some(p) => Some(abins_calibration::load_calibration(p, geometry.geometry().triads().len())?),
         None => None,
@@ -628,8 +628,10 @@ pub fn replay_log_into(
         outputs.solved(s)?;
         sink.solved(s)
     };
-    let mut summary = replay.run(&mut reader, &mut both, progress)?;
-    let stats = reader.stats();
+    let mut ahead = crate::read_ahead::samples_ahead("log-reader", reader)
+        .map_err(|e| PipelineError::Data(format!("starting the log reading thread: {e}")))?;
+    let mut summary = replay.run(&mut ahead, &mut both, progress)?;
+    let stats = ahead.into_source().and_then(|reader| reader.stats());
     if summary.samples_read < 2 {
         let why = stats.map(|st| format!(" (skipped: {:?})", st.skipped)).unwrap_or_default();
         return Err(PipelineError::Data(format!(

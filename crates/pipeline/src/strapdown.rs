@@ -3,6 +3,7 @@
 //! the solution as CSV (pyins's columns) or MCAP (the replay's gyro-chain
 //! topics), by extension.
 
+use crate::read_ahead::{BATCH, ReadAhead, ReadAheadError};
 use crate::{NavMcapWriter, OutputOptions, PipelineError};
 use abins_navigation::{EarthModel, ImuInput, NavState, Strapdown};
 use abins_replay::{
@@ -101,101 +102,26 @@ impl ImuLog {
     }
 }
 
-/// Records (and their stamps, ns) handed over at once.
-type Batch = Vec<(ImuRecord, i64)>;
+/// An [`ImuLog`] read on its own thread ([`ReadAhead`]): parsing the
+/// input and integrating and formatting the output each keep one core busy.
+type RecordsAhead = ReadAhead<ImuLog, Option<(ImuRecord, i64)>, PipelineError>;
 
-/// Records per batch handed from the reading thread to the integrating one.
-const READ_AHEAD_BATCH: usize = 4096;
-
-/// What the reading thread hands over, in file order.
-enum Read {
-    /// Records (never empty).
-    Batch(Batch),
-    /// The log failed here (after the records before it).
-    Failed(PipelineError),
-    /// The log ended.
-    End,
+fn records_ahead(log: ImuLog) -> Result<RecordsAhead, PipelineError> {
+    ReadAhead::start("imu-reader", log, |log: &mut ImuLog, out: &mut Option<(ImuRecord, i64)>| {
+        *out = log.next_record()?;
+        Ok(out.is_some())
+    })
+    .map_err(|e| PipelineError::Data(format!("starting the IMU reading thread: {e}")))
 }
 
-/// An [`ImuLog`] read on its own thread, in batches: parsing the input and
-/// integrating and formatting the output each keep one core busy. Records
-/// and errors arrive in file order, and the end of the log is said
-/// explicitly: a thread that stops without saying so (a panic) is an
-/// error, never a short log. Dropped early, the thread stops at its next
-/// batch.
-struct ReadAhead {
-    batches: Option<std::sync::mpsc::Receiver<Read>>,
-    batch: std::vec::IntoIter<(ImuRecord, i64)>,
-    thread: Option<std::thread::JoinHandle<()>>,
-}
-
-impl ReadAhead {
-    fn start(mut log: ImuLog) -> Result<Self, PipelineError> {
-        let (tx, rx) = std::sync::mpsc::sync_channel(4);
-        let thread = std::thread::Builder::new()
-            .name("imu-reader".into())
-            .spawn(move || {
-                loop {
-                    let mut batch = Vec::with_capacity(READ_AHEAD_BATCH);
-                    let last = loop {
-                        if batch.len() == READ_AHEAD_BATCH {
-                            break None;
-                        }
-                        match log.next_record() {
-                            Ok(Some(r)) => batch.push(r),
-                            Ok(None) => break Some(Read::End),
-                            Err(e) => break Some(Read::Failed(e)),
-                        }
-                    };
-                    if !batch.is_empty() && tx.send(Read::Batch(batch)).is_err() {
-                        return;
-                    }
-                    if let Some(last) = last {
-                        let _ = tx.send(last);
-                        return;
-                    }
-                }
-            })
-            .map_err(|e| PipelineError::Data(format!("starting the IMU reading thread: {e}")))?;
-        Ok(ReadAhead { batches: Some(rx), batch: Vec::new().into_iter(), thread: Some(thread) })
-    }
-
-    /// The next record, `None` at the end of the log.
-    fn next_record(&mut self) -> Result<Option<(ImuRecord, i64)>, PipelineError> {
-        loop {
-            if let Some(r) = self.batch.next() {
-                return Ok(Some(r));
-            }
-            let Some(batches) = self.batches.as_ref() else {
-                return Ok(None);
-            };
-            match batches.recv() {
-                Ok(Read::Batch(batch)) => self.batch = batch.into_iter(),
-                Ok(Read::Failed(e)) => {
-                    self.batches = None;
-                    return Err(e);
-                }
-                Ok(Read::End) => {
-                    self.batches = None;
-                    return Ok(None);
-                }
-                Err(_) => {
-                    self.batches = None;
-                    return Err(PipelineError::Data(
-                        "the IMU reading thread stopped before the end of the log (it panicked)".into(),
-                    ));
-                }
-            }
-        }
-    }
-}
-
-impl Drop for ReadAhead {
-    fn drop(&mut self) {
-        drop(self.batches.take());
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
+/// The next record, `None` at the end of the log.
+fn next_record(log: &mut RecordsAhead) -> Result<Option<(ImuRecord, i64)>, PipelineError> {
+    let mut record = None;
+    match log.next_into(&mut record) {
+        Ok(true) => Ok(record),
+        Ok(false) => Ok(None),
+        Err(ReadAheadError::Source(e)) => Err(e),
+        Err(e @ ReadAheadError::Stopped(_)) => Err(PipelineError::Data(e.to_string())),
     }
 }
 
@@ -272,15 +198,15 @@ impl WriteBehind {
                 Ok(writer)
             })
             .map_err(|e| PipelineError::Data(format!("starting the navigation writer thread: {e}")))?;
-        Ok(WriteBehind { batch: Vec::with_capacity(READ_AHEAD_BATCH), batches: Some(tx), thread: Some(thread) })
+        Ok(WriteBehind { batch: Vec::with_capacity(BATCH), batches: Some(tx), thread: Some(thread) })
     }
 
     fn write(&mut self, s: &NavState) -> Result<(), PipelineError> {
         self.batch.push(*s);
-        if self.batch.len() < READ_AHEAD_BATCH {
+        if self.batch.len() < BATCH {
             return Ok(());
         }
-        let full = std::mem::replace(&mut self.batch, Vec::with_capacity(READ_AHEAD_BATCH));
+        let full = std::mem::replace(&mut self.batch, Vec::with_capacity(BATCH));
         let sent = self.batches.as_ref().is_some_and(|b| b.send(full).is_ok());
         if sent { Ok(()) } else { self.stopped_early() }
     }
@@ -387,8 +313,8 @@ pub fn strapdown_log(run: &StrapdownRun, mut progress: impl FnMut(u64)) -> Resul
         ImuForm::Rates => run.rates,
         ImuForm::Increments => run.increments,
     };
-    let mut log = ReadAhead::start(log)?;
-    let Some(mut record) = log.next_record()? else {
+    let mut log = records_ahead(log)?;
+    let Some(mut record) = next_record(&mut log)? else {
         return Err(PipelineError::Data(format!("{name}: no data rows")));
     };
     let mut chain = ImuChain::try_new(run.initial, record.0.time_s(), run.earth, input)?;
@@ -402,7 +328,7 @@ pub fn strapdown_log(run: &StrapdownRun, mut progress: impl FnMut(u64)) -> Resul
         if rows.is_multiple_of(4096) {
             progress(rows);
         }
-        match log.next_record()? {
+        match next_record(&mut log)? {
             Some(next) => record = next,
             None => break,
         }
