@@ -71,11 +71,12 @@ impl std::fmt::Debug for McapOut {
     }
 }
 
-/// zstd level of every chunk (see [`McapOut::create`]). On a replay output
-/// (200 000 samples, the display topics at 100 Hz: 224 MiB of records) levels −10, −4 and −1 took as long
-/// end to end (the chain's thread is the slower one) and made the file 11,
-/// 10 and 1.5 % larger; level 3 was 25 % slower for 1 % less.
-pub const ZSTD_LEVEL: i32 = 1;
+/// zstd level of every chunk (see [`McapOut::create`]). Measured on a
+/// replay with every topic at the log's rate (200 000 six-radial samples:
+/// 2.1 M messages, 201 MiB of records; 2 cores, the log read on a third
+/// thread): levels 1 and −3 took 1.46–1.57 and 1.37–1.42 s end to end and
+/// made files of 94.4 and 101.2 MB; −6 was no faster and made 125 MB.
+pub const ZSTD_LEVEL: i32 = -3;
 
 /// What a ROS 2 publisher of this log would have offered (rosbag2's
 /// `offered_qos_profiles` YAML: keep last 10, reliable, volatile,
