@@ -8,7 +8,7 @@ use abins_angular_rate::RateSolution;
 use abins_pipeline::replay::EstimatorUsed;
 use abins_pipeline::{FIRST_SAMPLE_DT_S, ReplayConfig, SolverChoice, build_rate_stage, run_stage};
 use nalgebra::Vector3;
-use numpy::{PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -18,41 +18,32 @@ pub(crate) fn config(options_json: &str) -> PyResult<ReplayConfig> {
     serde_json::from_str(options_json).map_err(|e| ConfigError::new_err(format!("options: {e}")))
 }
 
-/// Per-sample output of `solve`, row-major.
-struct Solved {
-    omega: Vec<f64>,
-    epsilon: Vec<f64>,
-    f: Vec<f64>,
-    cov: Vec<f64>,
-    sign_ambiguous: Vec<bool>,
-    below_effective_use: Vec<bool>,
-    negative_square_clamped: Vec<bool>,
+/// Per-sample output of `solve`, row-major: slices of the numpy arrays
+/// returned (numpy allocates them, on huge pages where the system allows,
+/// so a million samples' outputs do not cost a page fault per 4 KiB).
+struct Solved<'a> {
+    omega: &'a mut [f64],
+    epsilon: &'a mut [f64],
+    f: &'a mut [f64],
+    cov: Option<&'a mut [f64]>,
+    sign_ambiguous: &'a mut [bool],
+    below_effective_use: &'a mut [bool],
+    negative_square_clamped: &'a mut [bool],
 }
 
-impl Solved {
-    fn with_capacity(n: usize, covariance: bool) -> Self {
-        Solved {
-            omega: Vec::with_capacity(3 * n),
-            epsilon: Vec::with_capacity(3 * n),
-            f: Vec::with_capacity(3 * n),
-            cov: Vec::with_capacity(if covariance { 9 * n } else { 0 }),
-            sign_ambiguous: Vec::with_capacity(n),
-            below_effective_use: Vec::with_capacity(n),
-            negative_square_clamped: Vec::with_capacity(n),
+impl Solved<'_> {
+    /// Sample `k`'s solution.
+    fn put(&mut self, k: usize, s: &RateSolution) {
+        self.omega[3 * k..3 * k + 3].copy_from_slice(s.omega_ib_b.as_slice());
+        self.epsilon[3 * k..3 * k + 3].copy_from_slice(s.epsilon_b.unwrap_or(Vector3::repeat(f64::NAN)).as_slice());
+        self.f[3 * k..3 * k + 3].copy_from_slice(s.f_o_b.as_slice());
+        if let Some(cov) = self.cov.as_deref_mut() {
+            // Row-major: nalgebra stores columns.
+            cov[9 * k..9 * k + 9].copy_from_slice(s.quality.omega_cov.transpose().as_slice());
         }
-    }
-
-    fn take(&mut self, s: &RateSolution, covariance: bool) {
-        self.omega.extend(s.omega_ib_b.iter());
-        self.epsilon.extend(s.epsilon_b.unwrap_or(Vector3::repeat(f64::NAN)).iter());
-        self.f.extend(s.f_o_b.iter());
-        if covariance {
-            let c = &s.quality.omega_cov;
-            self.cov.extend((0..9).map(|k| c[(k / 3, k % 3)]));
-        }
-        self.sign_ambiguous.push(s.quality.flags.sign_ambiguous);
-        self.below_effective_use.push(s.quality.flags.below_effective_use);
-        self.negative_square_clamped.push(s.quality.flags.negative_square_clamped);
+        self.sign_ambiguous[k] = s.quality.flags.sign_ambiguous;
+        self.below_effective_use[k] = s.quality.flags.below_effective_use;
+        self.negative_square_clamped[k] = s.quality.flags.negative_square_clamped;
     }
 }
 
@@ -105,8 +96,31 @@ pub fn solve<'py>(
     let sign_test = config.no_gyro && used.solver != SolverChoice::ClosedForm;
     let first_dt = first_dt_s.unwrap_or(FIRST_SAMPLE_DT_S);
     let data: &[f64] = &data;
-    let out = py
-        .detach(|| -> Result<Solved, abins_pipeline::PipelineError> {
+    let omega = numpy::PyArray2::<f64>::zeros(py, [n, 3], false);
+    let epsilon = numpy::PyArray2::<f64>::zeros(py, [n, 3], false);
+    let f = numpy::PyArray2::<f64>::zeros(py, [n, 3], false);
+    let cov = covariance.then(|| numpy::PyArray3::<f64>::zeros(py, [n, 3, 3], false));
+    let flags = [(); 3].map(|()| numpy::PyArray1::<bool>::zeros(py, n, false));
+    {
+        let mut omega_rw = omega.readwrite();
+        let mut epsilon_rw = epsilon.readwrite();
+        let mut f_rw = f.readwrite();
+        let mut cov_rw = cov.as_ref().map(|c| c.readwrite());
+        let [mut a, mut b, mut c] = flags.each_ref().map(|x| x.readwrite());
+        let fresh = |e: numpy::AsSliceError| DataError::new_err(format!("output array: {e}"));
+        let mut out = Solved {
+            omega: omega_rw.as_slice_mut().map_err(fresh)?,
+            epsilon: epsilon_rw.as_slice_mut().map_err(fresh)?,
+            f: f_rw.as_slice_mut().map_err(fresh)?,
+            cov: match cov_rw.as_mut() {
+                Some(c) => Some(c.as_slice_mut().map_err(fresh)?),
+                None => None,
+            },
+            sign_ambiguous: a.as_slice_mut().map_err(fresh)?,
+            below_effective_use: b.as_slice_mut().map_err(fresh)?,
+            negative_square_clamped: c.as_slice_mut().map_err(fresh)?,
+        };
+        py.detach(|| -> Result<(), abins_pipeline::PipelineError> {
             let mut stage = build_rate_stage(
                 used.solver,
                 g,
@@ -117,22 +131,22 @@ pub fn solve<'py>(
                 None,
                 sign_test,
             )?;
-            let mut out = Solved::with_capacity(n, covariance);
             let samples = (0..n).map(|k| (stamps[k] as f64 * 1e-9, stamps[k], &data[k * n_el..(k + 1) * n_el], None));
-            run_stage(stage.as_mut(), samples, first_dt, |_, s| out.take(&s, covariance))?;
-            Ok(out)
+            run_stage(stage.as_mut(), samples, first_dt, |k, s| out.put(k, &s))
         })
         .map_err(py_err)?;
-    let d = PyDict::new(py);
-    d.set_item("omega_ib_b_rad_s", matrix(py, out.omega, 3))?;
-    d.set_item("epsilon_b_rad_s2", matrix(py, out.epsilon, 3))?;
-    d.set_item("f_o_b_mps2", matrix(py, out.f, 3))?;
-    if covariance {
-        d.set_item("omega_cov_rad2_s2", cube(py, out.cov, 3, 3))?;
     }
-    d.set_item("sign_ambiguous", numpy::PyArray1::from_vec(py, out.sign_ambiguous))?;
-    d.set_item("below_effective_use", numpy::PyArray1::from_vec(py, out.below_effective_use))?;
-    d.set_item("negative_square_clamped", numpy::PyArray1::from_vec(py, out.negative_square_clamped))?;
+    let d = PyDict::new(py);
+    d.set_item("omega_ib_b_rad_s", omega)?;
+    d.set_item("epsilon_b_rad_s2", epsilon)?;
+    d.set_item("f_o_b_mps2", f)?;
+    if let Some(cov) = cov {
+        d.set_item("omega_cov_rad2_s2", cov)?;
+    }
+    let [a, b, c] = flags;
+    d.set_item("sign_ambiguous", a)?;
+    d.set_item("below_effective_use", b)?;
+    d.set_item("negative_square_clamped", c)?;
     d.set_item("solver", used.solver.name())?;
     Ok(d)
 }
