@@ -13,7 +13,8 @@
 #      reference-gyro message; replay runs the closed-form solver and both
 #      strapdown chains (accelerometric and gyro-based);
 #   3. replays each log RUNS times (default 3) with --quiet and no outputs,
-#      then RUNS times writing -o OUT.mcap and --report DIR, each run under
+#      then RUNS times writing -o OUT.mcap and --report DIR (and, on the
+#      short log, each alone and both at --output-rate 100), each run under
 #      /usr/bin/time -v;
 #   4. prints, per log and mode, the median wall time, samples/s at that
 #      median and the largest peak RSS of the runs.
@@ -102,5 +103,9 @@ measure "200 s log, --quiet" "$short_log"
 measure "${long_s} s log, --quiet" "$long_log"
 measure "200 s log, --quiet -o OUT.mcap --report DIR" "$short_log" \
     -o "$work/out_200.mcap" --report "$work/report_200"
+measure "200 s log, --quiet -o OUT.mcap" "$short_log" -o "$work/out_200.mcap"
+measure "200 s log, --quiet --report DIR" "$short_log" --report "$work/report_200"
+measure "200 s log, -o, --report, --output-rate 100" "$short_log" \
+    -o "$work/out_200.mcap" --report "$work/report_200" --output-rate 100
 measure "${long_s} s log, --quiet -o OUT.mcap --report DIR" "$long_log" \
     -o "$work/out_${long_s}.mcap" --report "$work/report_${long_s}"

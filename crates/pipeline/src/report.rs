@@ -215,6 +215,8 @@ pub struct ReportWriter {
     plots: [Thinned; PLOTS],
     /// Which samples get a time-series row (`--output-rate`).
     thinning: crate::outputs::Thinning,
+    /// Rows written to `timeseries.csv`.
+    csv_rows: u64,
     /// The busiest seconds at full resolution.
     zoom: PeakWindow,
 }
@@ -271,6 +273,10 @@ pub fn timeseries_values(s: &Solved<'_>) -> [f64; 24] {
     Row::of(s).values()
 }
 
+/// `timeseries.csv` rows between starts of its write-back to disk (about
+/// 20 MB).
+const WRITE_BACK_ROWS: u64 = 1 << 16;
+
 impl ReportWriter {
     /// Stage the report directory `dir` and start `timeseries.csv` in it.
     /// `output_rate_hz` thins `timeseries.csv` (the plots and the summary
@@ -287,6 +293,7 @@ impl ReportWriter {
             t0_s: None,
             plots: Default::default(),
             thinning: crate::outputs::Thinning::new(output_rate_hz),
+            csv_rows: 0,
             zoom: PeakWindow::default(),
         })
     }
@@ -312,6 +319,12 @@ impl ReportWriter {
         };
         if self.thinning.due(stamp_ns) {
             write_row().map_err(|error| ReplayError::Io { path: self.dir.final_path().to_owned(), error })?;
+            self.csv_rows += 1;
+            if self.csv_rows.is_multiple_of(WRITE_BACK_ROWS) {
+                // A long file's final sync then waits for its tail only.
+                self.csv.flush().map_err(|error| ReplayError::Io { path: self.dir.final_path().to_owned(), error })?;
+                abins_replay::start_write_back(self.csv.get_ref());
+            }
         }
 
         // Plots: errors against time, and the track in local north/east metres.

@@ -59,6 +59,10 @@ impl NavCsvWriter {
         push_row(&mut self.line, &nav_row(s));
         self.out.write_all(&self.line).map_err(write_err(&self.path))?;
         self.rows += 1;
+        if self.rows.is_multiple_of(1 << 16) {
+            // About 10 MB: the final sync then waits for the tail only.
+            self.out.write_back().map_err(write_err(&self.path))?;
+        }
         Ok(())
     }
 

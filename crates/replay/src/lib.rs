@@ -35,7 +35,7 @@ pub use mcap_in::{
 pub use mcap_info::ChunkSummary;
 pub use mcap_info::{McapSummary, TopicSummary, geometry_from_mcap, mcap_info};
 pub use mcap_out::{ChannelId, McapOut, OFFERED_QOS_PROFILES, ZSTD_LEVEL, error_chain};
-pub use output::{AtomicFile, Staged, StagedDir, commit_all, refuse_clobbering};
+pub use output::{AtomicFile, Staged, StagedDir, commit_all, refuse_clobbering, start_write_back};
 pub use ros2::RosMessage;
 
 #[cfg(test)]

@@ -377,6 +377,8 @@ fn write_file(file: AtomicFile, header: &[u8], level: i32, jobs: Receiver<Job>) 
             Job::Chunk(chunk) => {
                 chunk_indexes.extend_from_slice(&write_chunk(&mut data, &mut compressor, &chunk)?);
                 chunks += 1;
+                // The final sync then waits for the last chunks only.
+                data.file.write_back()?;
             }
             Job::Finish(totals) => {
                 write_summary(&mut data, &totals, &chunk_indexes, (chunks, metadata), &metadata_indexes)?;

@@ -264,10 +264,38 @@ impl AtomicFile {
         Ok(Staged { kind: StagedKind::File { temp: file.into_temp_path(), final_path: self.final_path.clone() } })
     }
 
+    /// Flush the buffer and start writing the file's data to disk now
+    /// ([`start_write_back`]), for a long output whose final sync in
+    /// [`Self::stage`] would otherwise wait for all of it.
+    pub fn write_back(&mut self) -> std::io::Result<()> {
+        let w = self.writer.as_mut().expect("open until staged");
+        w.flush()?;
+        start_write_back(w.get_ref().as_file());
+        Ok(())
+    }
+
     /// [`Self::stage`], then [`Staged::commit`]: for a run with one output.
     pub fn commit(self) -> Result<(), ReplayError> {
         self.stage()?.commit()
     }
+}
+
+/// Ask the system to start writing `file`'s dirty pages to disk, without
+/// waiting (Linux `sync_file_range(SYNC_FILE_RANGE_WRITE)`; nothing
+/// elsewhere). Durability still comes from the `fsync` when the file is
+/// staged; called while a long output is written, that sync then finds
+/// most of the file on disk instead of waiting for all of it at the end.
+/// Advisory: a failure (a file system without it) changes nothing.
+pub fn start_write_back(file: &File) {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::fd::AsRawFd;
+        // SAFETY: the descriptor is `file`'s, open for the whole call; the
+        // call reads its integer arguments and touches no memory of ours.
+        let _ = unsafe { libc::sync_file_range(file.as_raw_fd(), 0, 0, libc::SYNC_FILE_RANGE_WRITE) };
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = file;
 }
 
 impl Write for AtomicFile {
