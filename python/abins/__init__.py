@@ -61,6 +61,11 @@ def _options_json(options: Dict[str, Any]) -> str:
         raise ConfigError(f"options: {e}") from None
 
 
+# The `ReplayConfig` fields that shape the solver; the others (the Earth,
+# gaps, clocks, the fused solver's gyros) are the replay's.
+_SOLVE_OPTIONS = ("solver", "reading_sigma_mps2", "smooth", "smooth_lag_samples", "tuning", "no_gyro")
+
+
 def solve(geometry: Geometry, readings, dt_s: Optional[float] = None, *, stamp_ns=None,
           calibration: Optional[Calibration] = None, initial_rate=None, covariance: bool = True,
           **options) -> Dict[str, Any]:
@@ -79,7 +84,8 @@ def solve(geometry: Geometry, readings, dt_s: Optional[float] = None, *, stamp_n
     recursive estimator for arrays of IMUs, least squares otherwise),
     `reading_sigma_mps2`, `smooth`, `smooth_lag_samples`, `tuning`
     (`{"angular_accel_noise": ..., "rate_noise": ..., "iterations": ...}`),
-    `no_gyro` ("fused" needs the gyros: use `replay`). A `calibration`
+    `no_gyro` ("fused" needs the gyros: use `replay`); any other option is
+    refused (ConfigError), as it would change nothing here. A `calibration`
     supplies what the replay's solver takes from it: its estimator
     settings, per-element noise and element positions; its reading
     corrections are not applied to `readings` and its clock model is not
@@ -92,6 +98,10 @@ def solve(geometry: Geometry, readings, dt_s: Optional[float] = None, *, stamp_n
     `below_effective_use`, `negative_square_clamped` (N,), and `solver`.
     The GIL is released while it runs.
     """
+    moot = sorted(set(options) - set(_SOLVE_OPTIONS))
+    if moot:
+        raise ConfigError(f"options {', '.join(moot)}: no effect on solve (replay options, or unknown); "
+                          f"it takes {', '.join(_SOLVE_OPTIONS)}")
     readings = np.ascontiguousarray(readings, dtype=np.float64)
     if readings.ndim != 2:
         raise ConfigError(f"readings: expected shape (N, {len(geometry)}), got {readings.shape}")

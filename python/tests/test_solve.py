@@ -78,6 +78,10 @@ def test_solve_rejects_bad_input(triads_log):
         abins.solve(geometry, readings, dt_s=1e-3, initial_rate=[1.0, 2.0])
     with pytest.raises(abins.ConfigError, match=r"expected shape \(N, 24\)"):
         abins.solve(geometry, np.zeros((10, 23)), dt_s=0.01)
+    # A replay option changes nothing in solve: refused, not ignored.
+    for moot in [{"earth": "flat"}, {"max_gap_s": 1.0}, {"gyro_bias_walk_rad_s_sqrt_s": 0.0}, {"bogus": 1}]:
+        with pytest.raises(abins.ConfigError, match=f"options {next(iter(moot))}: no effect on solve"):
+            abins.solve(geometry, readings, dt_s=1e-3, **moot)
     with pytest.raises(abins.ConfigError, match="exactly one"):
         abins.solve(geometry, np.zeros((10, 24)))
     with pytest.raises(abins.ConfigError, match="not increasing"):
