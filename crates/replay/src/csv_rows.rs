@@ -8,7 +8,8 @@
 //! As `csv` does: records end at `\n`, `\r` or `\r\n`; empty lines are
 //! skipped; a leading UTF-8 byte-order mark is dropped; every record must
 //! have as many fields as the header. Lines are numbered from 1 (the
-//! header) and count every `\n`, as `csv` counts them. A record longer
+//! header) and count every `\n` (in a CRLF file `csv` itself numbers each
+//! record a line early). A record longer
 //! than [`MAX_CSV_LINE_BYTES`] is an error, not a buffer without bound.
 
 use crate::bounded::MAX_CSV_LINE_BYTES;
@@ -18,7 +19,7 @@ use std::io::Read;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-/// Bytes asked of the file per read.
+/// Bytes asked of the file per read (fewer for a smaller file).
 const BLOCK_BYTES: usize = 256 << 10;
 
 /// A CSV file read record by record.
@@ -26,6 +27,8 @@ const BLOCK_BYTES: usize = 256 << 10;
 pub(crate) struct CsvRows {
     path: PathBuf,
     file: File,
+    /// Bytes asked of the file per read.
+    block: usize,
     /// Bytes read and not yet consumed are `buf[start..end]`.
     buf: Vec<u8>,
     start: usize,
@@ -33,8 +36,6 @@ pub(crate) struct CsvRows {
     eof: bool,
     /// Line of the next byte at `start`.
     line: u64,
-    /// A `\r` ended the last record: a `\n` right after it belongs to it.
-    after_cr: bool,
     /// The header's field count, once read.
     width: Option<usize>,
     /// Fields of the current record: ranges into `buf`, or into `quoted`
@@ -89,15 +90,19 @@ impl CsvRows {
     /// Open `path` and read its header: the field names, trimmed.
     pub fn open(path: &Path) -> Result<(Self, Vec<String>), ReplayError> {
         let file = File::open(path).map_err(|error| ReplayError::Io { path: path.to_owned(), error })?;
+        // A small file gets a small buffer (it may still grow: the length
+        // is a hint, a pipe has none).
+        let length = file.metadata().map_or(u64::MAX, |m| m.len());
+        let block = usize::try_from(length.saturating_add(1)).unwrap_or(BLOCK_BYTES).clamp(4096, BLOCK_BYTES);
         let mut rows = CsvRows {
             path: path.to_owned(),
             file,
-            buf: vec![0; BLOCK_BYTES],
+            block,
+            buf: Vec::new(),
             start: 0,
             end: 0,
             eof: false,
             line: 1,
-            after_cr: false,
             width: None,
             fields: Vec::new(),
             quoted: None,
@@ -133,16 +138,11 @@ impl CsvRows {
                 b'\n' => {
                     self.start += 1;
                     self.line += 1;
-                    self.after_cr = false;
                 }
-                b'\r' => {
-                    self.start += 1;
-                    self.after_cr = true;
-                }
+                b'\r' => self.start += 1,
                 _ => break self.line,
             }
         };
-        self.after_cr = false;
         self.split(line)?;
         let text = match &self.quoted {
             Some(text) => text.as_str(),
@@ -304,8 +304,8 @@ impl CsvRows {
         self.buf.copy_within(self.start..self.end, 0);
         self.end -= self.start;
         self.start = 0;
-        if self.buf.len() < self.end + BLOCK_BYTES {
-            self.buf.resize(self.end + BLOCK_BYTES, 0);
+        if self.buf.len() < self.end + self.block {
+            self.buf.resize(self.end + self.block, 0);
         }
         while !self.eof {
             match self.file.read(&mut self.buf[self.end..]) {
