@@ -38,8 +38,7 @@ pub struct NavCsvWriter {
     path: PathBuf,
     out: AtomicFile,
     rows: u64,
-    /// One row's text, reused.
-    line: Vec<u8>,
+    block: RowBlock,
 }
 
 fn write_err(path: &Path) -> impl Fn(std::io::Error) -> ReplayError + '_ {
@@ -51,13 +50,12 @@ impl NavCsvWriter {
     pub fn create(path: &Path) -> Result<Self, ReplayError> {
         let mut out = AtomicFile::create(path)?;
         writeln!(out, "{NAV_HEADER}").map_err(write_err(path))?;
-        Ok(NavCsvWriter { path: path.to_owned(), out, rows: 0, line: Vec::with_capacity(256) })
+        Ok(NavCsvWriter { path: path.to_owned(), out, rows: 0, block: RowBlock::default() })
     }
 
     /// Append one state ([`nav_row`]).
     pub fn write(&mut self, s: &NavState) -> Result<(), ReplayError> {
-        push_row(&mut self.line, &nav_row(s));
-        self.out.write_all(&self.line).map_err(write_err(&self.path))?;
+        self.block.push(&mut self.out, &nav_row(s)).map_err(write_err(&self.path))?;
         self.rows += 1;
         if self.rows.is_multiple_of(1 << 16) {
             // About 10 MB: the final sync then waits for the tail only.
@@ -72,8 +70,39 @@ impl NavCsvWriter {
     }
 
     /// Complete the file under its final name.
-    pub fn finish(self) -> Result<(), ReplayError> {
+    pub fn finish(mut self) -> Result<(), ReplayError> {
+        self.block.write_out(&mut self.out).map_err(write_err(&self.path))?;
         self.out.commit()
+    }
+}
+
+/// Rows gathered into blocks of about [`RowBlock::BYTES`]: a full block
+/// goes to the file in one write, which the file's buffer hands straight
+/// to the system (row by row, every byte was copied once more, into that
+/// buffer).
+#[derive(Debug, Default)]
+struct RowBlock {
+    text: Vec<u8>,
+}
+
+impl RowBlock {
+    /// Above the output file's buffer (8 KiB), so a block bypasses it.
+    const BYTES: usize = 64 * 1024;
+
+    /// Append `values` as one row, and write the block out once full.
+    fn push(&mut self, out: &mut impl Write, values: &[f64]) -> std::io::Result<()> {
+        push_row(&mut self.text, values);
+        if self.text.len() >= Self::BYTES {
+            self.write_out(out)?;
+        }
+        Ok(())
+    }
+
+    /// Write what the block holds and empty it.
+    fn write_out(&mut self, out: &mut impl Write) -> std::io::Result<()> {
+        out.write_all(&self.text)?;
+        self.text.clear();
+        Ok(())
     }
 }
 
@@ -97,9 +126,8 @@ fn push_f64(out: &mut Vec<u8>, x: f64) {
     }
 }
 
-/// `values` as one CSV row, `\n`-terminated, into `line` (cleared first).
+/// Append `values` as one CSV row, `\n`-terminated, to `line`.
 fn push_row(line: &mut Vec<u8>, values: &[f64]) {
-    line.clear();
     for (k, &x) in values.iter().enumerate() {
         if k > 0 {
             line.push(b',');
@@ -114,8 +142,7 @@ fn push_row(line: &mut Vec<u8>, values: &[f64]) {
 pub struct ImuCsvWriter {
     path: PathBuf,
     out: AtomicFile,
-    /// One row's text, reused.
-    line: Vec<u8>,
+    block: RowBlock,
 }
 
 impl ImuCsvWriter {
@@ -127,24 +154,76 @@ impl ImuCsvWriter {
             ImuForm::Increments => "time,theta_x,theta_y,theta_z,dv_x,dv_y,dv_z",
         };
         writeln!(out, "{header}").map_err(write_err(path))?;
-        Ok(ImuCsvWriter { path: path.to_owned(), out, line: Vec::with_capacity(192) })
+        Ok(ImuCsvWriter { path: path.to_owned(), out, block: RowBlock::default() })
     }
 
     /// Append one row: the time and the two triads (rate/accel or theta/dv).
     pub fn write(&mut self, time_s: f64, a: &Vector3<f64>, b: &Vector3<f64>) -> Result<(), ReplayError> {
-        push_row(&mut self.line, &[time_s, a.x, a.y, a.z, b.x, b.y, b.z]);
-        self.out.write_all(&self.line).map_err(write_err(&self.path))
+        self.block.push(&mut self.out, &[time_s, a.x, a.y, a.z, b.x, b.y, b.z]).map_err(write_err(&self.path))
     }
 
     /// Complete the file under its final name.
-    pub fn finish(self) -> Result<(), ReplayError> {
+    pub fn finish(mut self) -> Result<(), ReplayError> {
+        self.block.write_out(&mut self.out).map_err(write_err(&self.path))?;
         self.out.commit()
     }
 }
 
 #[cfg(test)]
 mod tests {
-    use super::push_f64;
+    use super::*;
+    use crate::{ImuCsvReader, ImuRecord};
+    use nalgebra::UnitQuaternion;
+
+    /// Rows across many blocks and a part-filled last one all reach the
+    /// file, in order, each value to its bits: the navigation file against
+    /// [`nav_row`], the IMU file through [`ImuCsvReader`].
+    #[test]
+    fn regress_every_row_reaches_the_file_across_blocks() {
+        let dir = tempfile::tempdir().unwrap();
+        let n = 3 * RowBlock::BYTES / 100 + 17; // rows are about 180 and 120 bytes
+        let state = |k: usize| {
+            let t = k as f64 * 0.01;
+            NavState {
+                time_s: t,
+                lat_rad: (55.0 + 1e-6 * t).to_radians(),
+                lon_rad: (37.0 - 2e-6 * t).to_radians(),
+                alt_m: 1500.0 + t.sin(),
+                v_n: Vector3::new(5.0, -3.0 * t.cos(), 0.2),
+                q_nb: UnitQuaternion::from_euler_angles(0.01 * t, 0.02, -0.5 + 0.001 * t),
+            }
+        };
+        let nav = dir.path().join("nav.csv");
+        let mut w = NavCsvWriter::create(&nav).unwrap();
+        (0..n).for_each(|k| w.write(&state(k)).unwrap());
+        w.finish().unwrap();
+        let text = std::fs::read_to_string(&nav).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some(NAV_HEADER));
+        for k in 0..n {
+            let line = lines.next().unwrap_or_else(|| panic!("{n} rows written, file ends at row {k}"));
+            let got: Vec<u64> = line.split(',').map(|x| x.parse::<f64>().unwrap().to_bits()).collect();
+            let want: Vec<u64> = nav_row(&state(k)).iter().map(|x| x.to_bits()).collect();
+            assert_eq!(got, want, "row {k}");
+        }
+        assert_eq!(lines.next(), None);
+
+        let imu = dir.path().join("imu.csv");
+        let mut w = ImuCsvWriter::create(&imu, ImuForm::Rates).unwrap();
+        let triads = |k: usize| (Vector3::new(k as f64, 0.5, -1e-9), Vector3::new(0.1, -9.81, k as f64 * 1e-3));
+        for k in 0..n {
+            let (a, b) = triads(k);
+            w.write(k as f64 * 0.01, &a, &b).unwrap();
+        }
+        w.finish().unwrap();
+        let mut r = ImuCsvReader::open(&imu).unwrap();
+        for k in 0..n {
+            let Some(ImuRecord::Rate(s)) = r.next_record().unwrap() else { panic!("row {k}: no rate record") };
+            let (a, b) = triads(k);
+            assert_eq!((s.time_s, s.omega_ib_b, s.f_b), (k as f64 * 0.01, a, b), "row {k}");
+        }
+        assert_eq!(r.next_record().unwrap(), None);
+    }
 
     #[test]
     fn val_floats_read_back_to_the_same_bits() {
