@@ -79,6 +79,7 @@ mod report;
 pub mod simulate;
 pub mod strapdown;
 mod tilt;
+mod write_behind;
 
 pub use abins_angular_rate::{Direct, RateStage};
 pub use bands::{BandSummary, CRB_STRIDE, RATE_BANDS_DPS, RateBands};
@@ -102,6 +103,7 @@ pub use replay::{Replay, ReplaySetup, Sink, Solved, Summary};
 pub use report::{ReportWriter, TIMESERIES_COLUMNS, timeseries_values};
 pub use simulate::{SimulationSpec, simulate_to};
 pub use tilt::PoseTilt;
+pub use write_behind::WriteBehind;
 
 #[cfg(test)]
 mod tests;

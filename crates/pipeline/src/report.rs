@@ -3,7 +3,7 @@
 //! streamed and the plots keep a decimated copy of each series.
 
 use crate::replay::{Sink, Solved};
-use crate::{BandSummary, PipelineError, Summary};
+use crate::{BandSummary, PipelineError, Summary, WriteBehind};
 use abins_navigation::NavState;
 use abins_replay::{ReplayError, Staged, StagedDir};
 use abins_report::{Chart, Mark, Series};
@@ -207,7 +207,8 @@ impl Row {
 /// a failed run leaves no report, a new report no stale file of an old one.
 pub struct ReportWriter {
     dir: StagedDir,
-    csv: std::io::BufWriter<std::fs::File>,
+    /// `timeseries.csv`, formatted and written on a thread of its own.
+    csv: WriteBehind<TimeseriesCsv, [f64; 24]>,
     origin: Option<NavState>,
     /// Time of the first row: plots run from 0 (log stamps are often epoch
     /// times, whose tick labels would all read the same).
@@ -215,8 +216,6 @@ pub struct ReportWriter {
     plots: [Thinned; PLOTS],
     /// Which samples get a time-series row (`--output-rate`).
     thinning: crate::outputs::Thinning,
-    /// Rows written to `timeseries.csv`.
-    csv_rows: u64,
     /// The busiest seconds at full resolution.
     zoom: PeakWindow,
 }
@@ -277,15 +276,82 @@ pub fn timeseries_values(s: &Solved<'_>) -> [f64; 24] {
 /// 20 MB).
 const WRITE_BACK_ROWS: u64 = 1 << 16;
 
+/// `timeseries.csv` as it is written: rows formatted into blocks that go
+/// to the file in one write each (past its buffer, one copy fewer).
+struct TimeseriesCsv {
+    file: std::io::BufWriter<std::fs::File>,
+    /// Where the file will be, for errors.
+    path: std::path::PathBuf,
+    block: Vec<u8>,
+    rows: u64,
+}
+
+impl TimeseriesCsv {
+    /// Bytes gathered before a block is written (above the file's 8 KiB
+    /// buffer, so it passes straight through).
+    const BLOCK_BYTES: usize = 64 * 1024;
+
+    /// Start the file in `dir`, with its header.
+    fn create(dir: &StagedDir) -> Result<Self, PipelineError> {
+        let mut csv = TimeseriesCsv {
+            file: dir.create_file("timeseries.csv")?,
+            path: dir.final_path().join("timeseries.csv"),
+            block: Vec::with_capacity(Self::BLOCK_BYTES + 1024),
+            rows: 0,
+        };
+        csv.block.extend_from_slice(TIMESERIES_COLUMNS.join(",").as_bytes());
+        csv.block.push(b'\n');
+        Ok(csv)
+    }
+
+    /// One row: serde_json's shortest round-trip floats (several times
+    /// faster than `{}`), an empty field for NaN, `inf`/`-inf`.
+    fn write(&mut self, values: &[f64; 24]) -> Result<(), ReplayError> {
+        for (i, v) in values.iter().enumerate() {
+            if i > 0 {
+                self.block.push(b',');
+            }
+            if v.is_finite() {
+                // Writing to a Vec cannot fail.
+                let _ = serde_json::to_writer(&mut self.block, v);
+            } else if v.is_infinite() {
+                self.block.extend_from_slice(if *v > 0.0 { b"inf" } else { b"-inf" });
+            }
+        }
+        self.block.push(b'\n');
+        self.rows += 1;
+        if self.block.len() >= Self::BLOCK_BYTES {
+            self.write_block()?;
+        }
+        if self.rows.is_multiple_of(WRITE_BACK_ROWS) {
+            // A long file's final sync then waits for its tail only.
+            self.file.flush().map_err(|error| ReplayError::Io { path: self.path.clone(), error })?;
+            abins_replay::start_write_back(self.file.get_ref());
+        }
+        Ok(())
+    }
+
+    fn write_block(&mut self) -> Result<(), ReplayError> {
+        self.file.write_all(&self.block).map_err(|error| ReplayError::Io { path: self.path.clone(), error })?;
+        self.block.clear();
+        Ok(())
+    }
+
+    /// Write the rest.
+    fn finish(mut self) -> Result<(), ReplayError> {
+        self.write_block()?;
+        self.file.flush().map_err(|error| ReplayError::Io { path: self.path.clone(), error })
+    }
+}
+
 impl ReportWriter {
     /// Stage the report directory `dir` and start `timeseries.csv` in it.
     /// `output_rate_hz` thins `timeseries.csv` (the plots and the summary
     /// see every sample).
     pub fn create(dir: &Path, output_rate_hz: Option<f64>) -> Result<Self, PipelineError> {
         let staged = StagedDir::create(dir)?;
-        let mut csv = staged.create_file("timeseries.csv")?;
-        writeln!(csv, "{}", TIMESERIES_COLUMNS.join(","))
-            .map_err(|error| ReplayError::Io { path: dir.to_owned(), error })?;
+        let csv = TimeseriesCsv::create(&staged)?;
+        let csv = WriteBehind::start("report-writer", csv, TimeseriesCsv::write)?;
         Ok(ReportWriter {
             dir: staged,
             csv,
@@ -293,38 +359,14 @@ impl ReportWriter {
             t0_s: None,
             plots: Default::default(),
             thinning: crate::outputs::Thinning::new(output_rate_hz),
-            csv_rows: 0,
             zoom: PeakWindow::default(),
         })
     }
 
     fn add(&mut self, r: &Row, stamp_ns: i64) -> Result<(), PipelineError> {
         let values = r.values();
-        // Straight into the buffered file: no string per value or row, and
-        // serde_json's shortest round-trip float formatting (several times
-        // faster than `{}`; a third of replay's time went there).
-        let w = &mut self.csv;
-        let mut write_row = || -> std::io::Result<()> {
-            for (i, v) in values.iter().enumerate() {
-                if i > 0 {
-                    w.write_all(b",")?;
-                }
-                if v.is_finite() {
-                    serde_json::to_writer(&mut *w, v)?;
-                } else if v.is_infinite() {
-                    w.write_all(if *v > 0.0 { b"inf" } else { b"-inf" })?;
-                }
-            }
-            w.write_all(b"\n")
-        };
         if self.thinning.due(stamp_ns) {
-            write_row().map_err(|error| ReplayError::Io { path: self.dir.final_path().to_owned(), error })?;
-            self.csv_rows += 1;
-            if self.csv_rows.is_multiple_of(WRITE_BACK_ROWS) {
-                // A long file's final sync then waits for its tail only.
-                self.csv.flush().map_err(|error| ReplayError::Io { path: self.dir.final_path().to_owned(), error })?;
-                abins_replay::start_write_back(self.csv.get_ref());
-            }
+            self.csv.push(values)?;
         }
 
         // Plots: errors against time, and the track in local north/east metres.
@@ -367,12 +409,12 @@ impl ReportWriter {
 
     /// Complete the CSV, write `summary.json` and the plots; the report
     /// appears when the returned [`Staged`] is committed.
-    pub fn finish(mut self, summary: &Summary) -> Result<Staged, PipelineError> {
+    pub fn finish(self, summary: &Summary) -> Result<Staged, PipelineError> {
         let write_err = |dir: &StagedDir| {
             let path = dir.final_path().to_owned();
             move |error| ReplayError::Io { path, error }
         };
-        self.csv.flush().map_err(write_err(&self.dir))?;
+        self.csv.finish()?.finish()?;
         let json = serde_json::to_string_pretty(summary)
             .map_err(|e| PipelineError::Data(format!("the summary as JSON: {e}")))?;
         let mut f = self.dir.create_file("summary.json")?;

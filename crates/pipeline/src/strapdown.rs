@@ -3,8 +3,8 @@
 //! the solution as CSV (pyins's columns) or MCAP (the replay's gyro-chain
 //! topics), by extension.
 
-use crate::read_ahead::{BATCH, ReadAhead, ReadAheadError};
-use crate::{NavMcapWriter, OutputOptions, PipelineError};
+use crate::read_ahead::{ReadAhead, ReadAheadError};
+use crate::{NavMcapWriter, OutputOptions, PipelineError, WriteBehind};
 use abins_navigation::{EarthModel, ImuInput, NavState, Strapdown};
 use abins_replay::{
     ArrayLogReader, GeometryFile, ImuCsvReader, ImuForm, ImuRecord, NavCsvWriter, ReaderOptions, mcap_info,
@@ -143,7 +143,7 @@ fn seconds_of(ns: i64) -> f64 {
 pub enum NavOutput {
     /// time,lat,lon,alt,VN,VE,VD,roll,pitch,heading (degrees at this edge),
     /// formatted and written on its own thread.
-    Csv(WriteBehind),
+    Csv(WriteBehind<NavCsvWriter, NavState>),
     /// The gyro chain's topics of a replay, and `/tf`.
     Mcap(Box<NavMcapWriter>),
 }
@@ -154,13 +154,13 @@ impl NavOutput {
         Ok(if is_mcap(path) {
             NavOutput::Mcap(Box::new(NavMcapWriter::create(path, "gyro", options)?))
         } else {
-            NavOutput::Csv(WriteBehind::start(NavCsvWriter::create(path)?)?)
+            NavOutput::Csv(WriteBehind::start("nav-writer", NavCsvWriter::create(path)?, NavCsvWriter::write)?)
         })
     }
 
     fn write(&mut self, stamp_ns: i64, s: &NavState, omega_b: Vector3<f64>) -> Result<(), PipelineError> {
         match self {
-            NavOutput::Csv(w) => w.write(s),
+            NavOutput::Csv(w) => w.push(*s),
             NavOutput::Mcap(w) => w.write(stamp_ns, s, omega_b),
         }
     }
@@ -168,81 +168,8 @@ impl NavOutput {
     /// Complete and commit the output.
     pub fn finish(self) -> Result<(), PipelineError> {
         match self {
-            NavOutput::Csv(w) => w.finish(),
+            NavOutput::Csv(w) => Ok(w.finish()?.finish()?),
             NavOutput::Mcap(w) => w.finish(),
-        }
-    }
-}
-
-/// A [`NavCsvWriter`] on its own thread: states go over in batches, so
-/// formatting the floats (the larger part of writing) runs beside the
-/// integration. An error of the writer comes back at the next batch or at
-/// its `finish`; dropped unfinished, the file is not committed.
-pub struct WriteBehind {
-    batch: Vec<NavState>,
-    batches: Option<std::sync::mpsc::SyncSender<Vec<NavState>>>,
-    thread: Option<std::thread::JoinHandle<Result<NavCsvWriter, abins_replay::ReplayError>>>,
-}
-
-impl WriteBehind {
-    fn start(mut writer: NavCsvWriter) -> Result<Self, PipelineError> {
-        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<NavState>>(4);
-        let thread = std::thread::Builder::new()
-            .name("nav-writer".into())
-            .spawn(move || {
-                for batch in rx {
-                    for s in &batch {
-                        writer.write(s)?;
-                    }
-                }
-                Ok(writer)
-            })
-            .map_err(|e| PipelineError::Data(format!("starting the navigation writer thread: {e}")))?;
-        Ok(WriteBehind { batch: Vec::with_capacity(BATCH), batches: Some(tx), thread: Some(thread) })
-    }
-
-    fn write(&mut self, s: &NavState) -> Result<(), PipelineError> {
-        self.batch.push(*s);
-        if self.batch.len() < BATCH {
-            return Ok(());
-        }
-        let full = std::mem::replace(&mut self.batch, Vec::with_capacity(BATCH));
-        let sent = self.batches.as_ref().is_some_and(|b| b.send(full).is_ok());
-        if sent { Ok(()) } else { self.stopped_early() }
-    }
-
-    /// The writer thread took no more: its error says why.
-    fn stopped_early(&mut self) -> Result<(), PipelineError> {
-        self.join()?;
-        Err(PipelineError::Data("the navigation writer stopped early".into()))
-    }
-
-    fn join(&mut self) -> Result<NavCsvWriter, PipelineError> {
-        drop(self.batches.take());
-        let thread = self.thread.take().ok_or_else(|| PipelineError::Data("the navigation writer is gone".into()))?;
-        match thread.join() {
-            Ok(r) => Ok(r?),
-            Err(_) => Err(PipelineError::Data("the navigation writer thread panicked".into())),
-        }
-    }
-
-    fn finish(mut self) -> Result<(), PipelineError> {
-        let last = std::mem::take(&mut self.batch);
-        if !last.is_empty() && self.batches.as_ref().is_none_or(|b| b.send(last).is_err()) {
-            return self.stopped_early();
-        }
-        Ok(self.join()?.finish()?)
-    }
-}
-
-impl Drop for WriteBehind {
-    fn drop(&mut self) {
-        // Unfinished: the writer formats what is queued (a few batches at
-        // most), ends with the channel, and its file, never committed,
-        // removes itself.
-        drop(self.batches.take());
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
         }
     }
 }
