@@ -52,18 +52,30 @@ impl NavState {
     /// the reference's radii of curvature (exact to first order in the
     /// difference, which is what errors of an INS are).
     pub fn difference(&self, reference: &NavState) -> StateDifference {
-        let r = crate::earth::Radii::at(reference.lat_rad);
-        let dlon = (self.lon_rad - reference.lon_rad + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
-            - std::f64::consts::PI;
+        let (north_m, east_m) = self.north_east_m(reference);
         StateDifference {
-            north_m: (self.lat_rad - reference.lat_rad) * (r.meridian_m + reference.alt_m),
-            east_m: dlon * (r.prime_vertical_m + reference.alt_m) * reference.lat_rad.cos(),
+            north_m,
+            east_m,
             down_m: reference.alt_m - self.alt_m,
             v_n_mps: self.v_n - reference.v_n,
             attitude_n_rad: abins_attitude::rotation::rotation_vector_from_quat(
                 &(self.q_nb * reference.q_nb.inverse()),
             ),
         }
+    }
+}
+
+impl NavState {
+    /// The north and east parts of [`NavState::difference`] alone, m (a
+    /// track to plot needs no attitude difference).
+    pub fn north_east_m(&self, reference: &NavState) -> (f64, f64) {
+        let r = crate::earth::Radii::at(reference.lat_rad);
+        let dlon = (self.lon_rad - reference.lon_rad + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+            - std::f64::consts::PI;
+        (
+            (self.lat_rad - reference.lat_rad) * (r.meridian_m + reference.alt_m),
+            dlon * (r.prime_vertical_m + reference.alt_m) * reference.lat_rad.cos(),
+        )
     }
 }
 

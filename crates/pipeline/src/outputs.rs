@@ -410,10 +410,9 @@ impl Sink for McapSink {
         let chain = (&self.options, &mut self.origin);
         tf.transforms.extend(write_chain(&mut self.mcap, &self.accel, chain, ns, &step.accel, w, cov, display)?);
         put(&mut self.mcap, &self.force, ns, &vec3(ns, "array", step.solution.f_o_b)?)?;
-        if let (Some(g), Some(wg)) = (&step.gyro, s.sample.gyro_b_rad_s) {
+        if let (Some(g), Some(wg), Some(d)) = (&step.gyro, s.sample.gyro_b_rad_s, s.accel_vs_gyro) {
             let chain = (&self.options, &mut self.origin);
             tf.transforms.extend(write_chain(&mut self.mcap, &self.gyro, chain, ns, g, wg, None, display)?);
-            let d = step.accel.difference(g);
             put(&mut self.mcap, &self.err_rate, ns, &vec3(ns, "array", w - wg)?)?;
             put(&mut self.mcap, &self.err_attitude, ns, &vec3(ns, "ned", d.attitude_n_rad)?)?;
             let dp = Vector3::new(d.north_m, d.east_m, d.down_m);

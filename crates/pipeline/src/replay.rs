@@ -12,7 +12,7 @@ use crate::{
     RecursiveTuning, SolverChoice, Step, build_rate_stage,
 };
 use abins_calibration::Calibration;
-use abins_navigation::NavState;
+use abins_navigation::{NavState, StateDifference};
 use abins_sensor_model::{ArrayGeometry, ArraySample, SampleSource, SampleTiming};
 use abins_trajectory::{Trajectory, TruthState};
 use nalgebra::Vector3;
@@ -60,6 +60,11 @@ pub struct Solved<'a> {
     pub gyro_rate_b: Option<Vector3<f64>>,
     /// The truth at the sample, for a simulated log.
     pub truth: Option<&'a TruthState>,
+    /// The accelerometric chain less the gyro chain, where there is one
+    /// (computed once for the statistics and every sink).
+    pub accel_vs_gyro: Option<StateDifference>,
+    /// The accelerometric chain less the truth, where there is one.
+    pub accel_vs_truth: Option<StateDifference>,
 }
 
 /// Where solved samples go (output MCAP, report, a caller's collector).
@@ -793,15 +798,18 @@ impl Stats {
         if let Some(tilt) = &mut self.tilt {
             tilt.add(&setup.geometry, s, &step.solution.f_o_b, &step.accel, step.gyro.as_ref())?;
         }
-        if let Some(g) = &step.gyro {
-            self.accel_vs_gyro.add(gyro_rate_b.map(|wg| (w - wg).norm()), &step.accel.difference(g));
+        let accel_vs_gyro = step.gyro.map(|g| step.accel.difference(&g));
+        if let Some(d) = &accel_vs_gyro {
+            self.accel_vs_gyro.add(gyro_rate_b.map(|wg| (w - wg).norm()), d);
         }
-        if let Some(x) = &truth {
-            self.accel_vs_truth.add(Some((w - x.omega_ib_b).norm()), &step.accel.difference(&x.nav_state()));
+        let accel_vs_truth = truth.as_ref().map(|x| step.accel.difference(&x.nav_state()));
+        if let (Some(x), Some(d)) = (&truth, &accel_vs_truth) {
+            self.accel_vs_truth.add(Some((w - x.omega_ib_b).norm()), d);
             if let (Some(g), Some(wg)) = (&step.gyro, s.gyro_b_rad_s) {
                 self.gyro_vs_truth.add(Some((wg - x.omega_ib_b).norm()), &g.difference(&x.nav_state()));
             }
         }
-        sink.solved(&Solved { sample: s, ages_s: ages, step, gyro_rate_b, truth: truth.as_ref() })
+        let truth = truth.as_ref();
+        sink.solved(&Solved { sample: s, ages_s: ages, step, gyro_rate_b, truth, accel_vs_gyro, accel_vs_truth })
     }
 }

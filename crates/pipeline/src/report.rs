@@ -4,7 +4,7 @@
 
 use crate::replay::{Sink, Solved};
 use crate::{BandSummary, PipelineError, Summary, WriteBehind};
-use abins_navigation::NavState;
+use abins_navigation::{NavState, StateDifference};
 use abins_replay::{ReplayError, Staged, StagedDir};
 use abins_report::{Chart, Mark, Series};
 use std::io::Write;
@@ -140,6 +140,10 @@ struct Row {
     gyro: Option<NavState>,
     /// True state.
     truth: Option<NavState>,
+    /// The accelerometric chain less the gyro chain.
+    vs_gyro: Option<StateDifference>,
+    /// The accelerometric chain less the truth.
+    vs_truth: Option<StateDifference>,
 }
 
 impl Row {
@@ -152,6 +156,8 @@ impl Row {
             accel: s.step.accel,
             gyro: s.step.gyro,
             truth: s.truth.map(|x| x.nav_state()),
+            vs_gyro: s.accel_vs_gyro,
+            vs_truth: s.accel_vs_truth,
         }
     }
 
@@ -160,12 +166,10 @@ impl Row {
         let nan3 = nalgebra::Vector3::repeat(f64::NAN);
         let rate_err =
             |w: Option<nalgebra::Vector3<f64>>| w.map_or(f64::NAN, |w| (self.omega_accel - w).norm().to_degrees());
-        let diff = |s: &Option<NavState>| s.map(|s| self.accel.difference(&s));
-        let (dg, dt) = (diff(&self.gyro), diff(&self.truth));
-        let att =
-            |d: Option<abins_navigation::StateDifference>| d.map_or(f64::NAN, |d| d.attitude_angle_rad().to_degrees());
-        let hor = |d: Option<abins_navigation::StateDifference>| d.map_or(f64::NAN, |d| d.horizontal_m());
-        let ver = |d: Option<abins_navigation::StateDifference>| d.map_or(f64::NAN, |d| d.down_m.abs());
+        let (dg, dt) = (self.vs_gyro, self.vs_truth);
+        let att = |d: Option<StateDifference>| d.map_or(f64::NAN, |d| d.attitude_angle_rad().to_degrees());
+        let hor = |d: Option<StateDifference>| d.map_or(f64::NAN, |d| d.horizontal_m());
+        let ver = |d: Option<StateDifference>| d.map_or(f64::NAN, |d| d.down_m.abs());
         let wg = self.omega_gyro.unwrap_or(nan3);
         let wt = self.omega_truth.unwrap_or(nan3);
         let (lg, log, ag) = self
@@ -391,8 +395,8 @@ impl ReportWriter {
             }
         }
         let ne = |s: &NavState| {
-            let d = s.difference(&origin);
-            (d.east_m, d.north_m)
+            let (north_m, east_m) = s.north_east_m(&origin);
+            (east_m, north_m)
         };
         let (e, n) = ne(&r.accel);
         self.plots[8].push(e, n);
