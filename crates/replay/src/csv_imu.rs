@@ -38,6 +38,17 @@ pub enum ImuForm {
     Increments,
 }
 
+impl ImuForm {
+    /// The form's columns: `time`, then the rotation triad (x, y, z), then
+    /// the specific-force triad.
+    pub fn columns(self) -> [&'static str; 7] {
+        match self {
+            ImuForm::Rates => ["time", "gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z"],
+            ImuForm::Increments => ["time", "theta_x", "theta_y", "theta_z", "dv_x", "dv_y", "dv_z"],
+        }
+    }
+}
+
 /// Streaming reader of an IMU CSV log (constant memory).
 #[derive(Debug)]
 pub struct ImuCsvReader {
@@ -54,8 +65,8 @@ impl ImuCsvReader {
         let (rows, headers) = CsvRows::open(path)?;
         let header_err = |message: String| ReplayError::Header { path: path.to_owned(), message };
         let find = |name: &str| headers.iter().position(|h| h == name);
-        let rates = ["gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z"];
-        let increments = ["theta_x", "theta_y", "theta_z", "dv_x", "dv_y", "dv_z"];
+        let [_, rates @ ..] = ImuForm::Rates.columns();
+        let [_, increments @ ..] = ImuForm::Increments.columns();
         let time = find("time").ok_or_else(|| header_err("no `time` column".into()))?;
         let pick = |names: &[&str; 6]| -> Option<[usize; 6]> {
             let mut out = [0; 6];
@@ -73,10 +84,8 @@ impl ImuCsvReader {
                 ));
             }
             (None, None) => {
-                return Err(header_err(
-                    "need gyro_x,gyro_y,gyro_z,accel_x,accel_y,accel_z (rates) or theta_x,theta_y,theta_z,dv_x,dv_y,dv_z (increments)"
-                        .into(),
-                ));
+                let (r, i) = (rates.join(","), increments.join(","));
+                return Err(header_err(format!("need {r} (rates) or {i} (increments)")));
             }
         };
         let mut columns = [time; 7];
@@ -98,7 +107,7 @@ impl ImuCsvReader {
     /// does not increase, with missing fields, or with non-numeric or
     /// non-finite values are errors naming the line.
     pub fn next_record(&mut self) -> Result<Option<ImuRecord>, ReplayError> {
-        let names = column_names(self.form);
+        let names = self.form.columns();
         let Some(row) = self.rows.next()? else {
             return Ok(None);
         };
@@ -119,14 +128,6 @@ impl ImuCsvReader {
             ImuForm::Rates => ImuRecord::Rate(RateSample { time_s, omega_ib_b: a, f_b: b }),
             ImuForm::Increments => ImuRecord::Increment(IncrementSample { time_s, dtheta_b: a, dv_b: b }),
         }))
-    }
-}
-
-/// The seven columns read, in `ImuCsvReader::columns` order.
-fn column_names(form: ImuForm) -> [&'static str; 7] {
-    match form {
-        ImuForm::Rates => ["time", "gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z"],
-        ImuForm::Increments => ["time", "theta_x", "theta_y", "theta_z", "dv_x", "dv_y", "dv_z"],
     }
 }
 

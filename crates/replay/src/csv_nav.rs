@@ -149,11 +149,7 @@ impl ImuCsvWriter {
     /// Start writing `path` in the given form.
     pub fn create(path: &Path, form: ImuForm) -> Result<Self, ReplayError> {
         let mut out = AtomicFile::create(path)?;
-        let header = match form {
-            ImuForm::Rates => "time,gyro_x,gyro_y,gyro_z,accel_x,accel_y,accel_z",
-            ImuForm::Increments => "time,theta_x,theta_y,theta_z,dv_x,dv_y,dv_z",
-        };
-        writeln!(out, "{header}").map_err(write_err(path))?;
+        writeln!(out, "{}", form.columns().join(",")).map_err(write_err(path))?;
         Ok(ImuCsvWriter { path: path.to_owned(), out, block: RowBlock::default() })
     }
 
