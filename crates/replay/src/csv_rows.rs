@@ -10,7 +10,9 @@
 //! have as many fields as the header. Lines are numbered from 1 (the
 //! header) and count every `\n` (in a CRLF file `csv` itself numbers each
 //! record a line early). A record longer
-//! than [`MAX_CSV_LINE_BYTES`] is an error, not a buffer without bound.
+//! than [`MAX_CSV_LINE_BYTES`] is an error, not a buffer without bound (the
+//! cap is checked before each further read, so a record up to one read
+//! past it still passes).
 
 use crate::bounded::MAX_CSV_LINE_BYTES;
 use crate::error::ReplayError;
@@ -91,8 +93,8 @@ impl CsvRows {
     pub fn open(path: &Path) -> Result<(Self, Vec<String>), ReplayError> {
         let file = File::open(path).map_err(|error| ReplayError::Io { path: path.to_owned(), error })?;
         // A small file gets a small buffer (it may still grow: the length
-        // is a hint, a pipe has none).
-        let length = file.metadata().map_or(u64::MAX, |m| m.len());
+        // is a hint; a pipe or device reports none, and gets a full block).
+        let length = file.metadata().ok().filter(|m| m.is_file()).map_or(u64::MAX, |m| m.len());
         let block = usize::try_from(length.saturating_add(1)).unwrap_or(BLOCK_BYTES).clamp(4096, BLOCK_BYTES);
         let mut rows = CsvRows {
             path: path.to_owned(),
@@ -240,24 +242,12 @@ impl CsvRows {
         }
     }
 
-    /// A record with a quote: up to its first line break outside quotes,
-    /// read by the `csv` crate.
+    /// A record with a quote: up to its first line break outside a quoted
+    /// field, read by the `csv` crate.
     fn split_quoted(&mut self, line: u64) -> Result<(), ReplayError> {
         let end = loop {
             let bytes = &self.buf[self.start..self.end];
-            let mut in_quotes = false;
-            let mut ended = None;
-            for (i, &b) in bytes.iter().enumerate() {
-                match b {
-                    b'"' => in_quotes = !in_quotes,
-                    b'\n' | b'\r' if !in_quotes => {
-                        ended = Some(i);
-                        break;
-                    }
-                    _ => {}
-                }
-            }
-            match ended {
+            match quoted_record_end(bytes) {
                 Some(i) => break i,
                 None if self.eof => break bytes.len(),
                 None => self.more(line)?,
@@ -267,6 +257,11 @@ impl CsvRows {
         let mut reader = csv::ReaderBuilder::new().has_headers(false).flexible(true).from_reader(bytes);
         let mut record = csv::ByteRecord::new();
         let read = reader.read_byte_record(&mut record);
+        if read.is_ok() && reader.position().byte() != end as u64 {
+            // The scan and `csv` saw different records: an error, never
+            // the rest of them dropped.
+            return Err(self.row_err(line, "CSV parse error: a quoted record that does not end where it seems".into()));
+        }
         let mut text = String::new();
         self.fields.clear();
         match read {
@@ -326,6 +321,36 @@ impl CsvRows {
     }
 }
 
+/// Where the record at the start of `bytes` ends (its first `\n` or `\r`
+/// outside a quoted field), as the `csv` crate reads it: a `"` opens a
+/// quoted field only as a field's first byte, `""` inside one is a quote,
+/// and after the closing quote the field goes on unquoted (a `"` there, or
+/// anywhere in an unquoted field, is an ordinary byte). `None`: not in
+/// `bytes`.
+fn quoted_record_end(bytes: &[u8]) -> Option<usize> {
+    #[derive(Clone, Copy)]
+    enum State {
+        FieldStart,
+        Unquoted,
+        Quoted,
+        /// A `"` in a quoted field: the closing quote, or the first of `""`.
+        QuoteInQuoted,
+    }
+    let mut state = State::FieldStart;
+    for (i, &b) in bytes.iter().enumerate() {
+        state = match (state, b) {
+            (State::Quoted, b'"') => State::QuoteInQuoted,
+            (State::Quoted, _) => State::Quoted,
+            (State::QuoteInQuoted, b'"') => State::Quoted,
+            (State::FieldStart, b'"') => State::Quoted,
+            (_, b',') => State::FieldStart,
+            (_, b'\n' | b'\r') => return Some(i),
+            _ => State::Unquoted,
+        };
+    }
+    None
+}
+
 /// `range` of `bytes` without the ASCII white space `str::trim` removes
 /// (space and `\t`..=`\r`).
 fn trim_ascii(bytes: &[u8], range: Range<usize>) -> Range<usize> {
@@ -370,7 +395,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         // The text, and the line each record starts on (counted by hand:
         // `csv` itself puts a CRLF file's records one line early).
-        let cases: [(&str, &[u64]); 10] = [
+        let cases: [(&str, &[u64]); 13] = [
             ("a,b\n1,2\n3,4\n", &[1, 2, 3]),
             ("a,b\r\n1,2\r\n3,4", &[1, 2, 3]),
             ("a,b\n\n1,2\n\n\n3,4\n", &[1, 3, 6]),
@@ -381,6 +406,12 @@ mod tests {
             ("a\n1\n2\n", &[1, 2, 3]),
             ("\u{feff}time,x\n0,1\n", &[1, 2]),
             ("a,b\n\u{a0}1\u{a0},é\n", &[1, 2]),
+            // A quote inside an unquoted field is an ordinary byte: every
+            // row is read, none swallowed by a quote left open.
+            ("t,note\n0,5\" lens\n1,2\n2,x\"y\n3,4\n", &[1, 2, 3, 4, 5]),
+            // Text after a closing quote goes on unquoted; a quote there too.
+            ("a,b\n\"x\"y\"z,1\n2,3\n", &[1, 2, 3]),
+            (" \"a,b\n1,2\n", &[1, 2]),
         ];
         for (k, (text, lines)) in cases.iter().enumerate() {
             let path = dir.path().join(format!("{k}.csv"));
@@ -388,6 +419,49 @@ mod tests {
             let (got_lines, got): (Vec<u64>, Vec<Vec<String>>) = by_rows(&path).into_iter().unzip();
             assert_eq!(got, by_csv(text.trim_start_matches('\u{feff}')), "{text:?}");
             assert_eq!(&got_lines, lines, "{text:?}");
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(3000))]
+
+        /// Any text over the bytes that matter (separators, both line
+        /// breaks, quotes, white space, a non-ASCII letter) reads as `csv`
+        /// reads it, or is an error where `csv` fails too: never other
+        /// records, never fewer.
+        #[test]
+        fn val_any_text_reads_as_csv_reads_it(
+            body in proptest::collection::vec(proptest::sample::select(
+                vec!["a", "1", ",", "\"", "\n", "\r", " ", "é"]), 0..60)
+        ) {
+            let text = format!("h\n{}", body.concat());
+            let dir = tempfile::tempdir().unwrap();
+            let path = dir.path().join("p.csv");
+            std::fs::write(&path, &text).unwrap();
+            let mut reader = csv::ReaderBuilder::new().has_headers(false).flexible(true).from_reader(text.as_bytes());
+            let want: Result<Vec<Vec<String>>, _> =
+                reader.records().map(|r| r.map(|r| r.iter().map(|f| f.trim().to_owned()).collect())).collect();
+            let (mut rows, header) = CsvRows::open(&path).unwrap();
+            rows.width = None;
+            let mut got = vec![header];
+            let mut failed = false;
+            loop {
+                match rows.next() {
+                    Ok(Some(row)) => got.push((0..row.len()).map(|i| row.get(i).unwrap().to_owned()).collect()),
+                    Ok(None) => break,
+                    Err(_) => {
+                        failed = true;
+                        break;
+                    }
+                }
+            }
+            match want {
+                Ok(want) => {
+                    proptest::prop_assert!(!failed, "{text:?}: an error where csv reads {want:?}");
+                    proptest::prop_assert_eq!(got, want, "{:?}", text);
+                }
+                Err(_) => proptest::prop_assert!(failed, "{text:?}: read {got:?} where csv fails"),
+            }
         }
     }
 
