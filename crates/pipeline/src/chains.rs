@@ -294,7 +294,8 @@ pub struct Step {
 /// Run a whole log through a rate stage: each sample is (its time, s, for
 /// messages; its stamp, ns, for the interval; readings; the chips' ages),
 /// and `take(index, solution)` gets every solution in sample order as it
-/// is released (all of them by the end). The first sample's interval is
+/// is released (all of them by the end: a stage that releases fewer is an
+/// error, never a tail left unwritten). The first sample's interval is
 /// `first_dt_s`.
 pub fn run_stage<'a>(
     stage: &mut dyn RateStage,
@@ -303,8 +304,9 @@ pub fn run_stage<'a>(
     mut take: impl FnMut(usize, RateSolution),
 ) -> Result<(), PipelineError> {
     let mut last_ns = None;
-    let mut released = 0;
+    let (mut pushed, mut released) = (0, 0);
     for (time_s, stamp_ns, readings, ages) in samples {
+        pushed += 1;
         let dt = last_ns.map_or(first_dt_s, |t| (stamp_ns - t) as f64 * 1e-9);
         last_ns = Some(stamp_ns);
         stage.push(readings, ages, dt).map_err(|source| PipelineError::Rate { time_s, source })?;
@@ -317,6 +319,9 @@ pub fn run_stage<'a>(
     while let Some(sol) = stage.pop() {
         take(released, sol);
         released += 1;
+    }
+    if released != pushed {
+        return Err(PipelineError::Data(format!("the rate stage solved {released} of {pushed} samples")));
     }
     Ok(())
 }

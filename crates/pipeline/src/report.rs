@@ -210,9 +210,11 @@ impl Row {
 /// swapped in when the run commits its outputs (`abins_replay::output`):
 /// a failed run leaves no report, a new report no stale file of an old one.
 pub struct ReportWriter {
-    dir: StagedDir,
-    /// `timeseries.csv`, formatted and written on a thread of its own.
+    /// `timeseries.csv`, formatted and written on a thread of its own
+    /// (declared first: dropped unfinished, its thread is done with the
+    /// file before the directory is removed).
     csv: WriteBehind<TimeseriesCsv, [f64; 24]>,
+    dir: StagedDir,
     origin: Option<NavState>,
     /// Time of the first row: plots run from 0 (log stamps are often epoch
     /// times, whose tick labels would all read the same).

@@ -146,3 +146,40 @@ fn run_stage_releases_every_solution_in_order() {
         assert_eq!(seen, (0..40).collect::<Vec<_>>(), "lag {lag}");
     }
 }
+
+/// A stage that never releases its last sample: `run_stage` says so
+/// instead of returning with the tail unsolved (a caller filling
+/// preallocated arrays would keep zeros that look like solutions).
+#[test]
+fn regress_run_stage_refuses_a_stage_that_loses_samples() {
+    struct Losing(Direct<abins_angular_rate::LeastSquares>, usize);
+    impl RateStage for Losing {
+        fn push(&mut self, r: &[f64], a: Option<&[f64]>, dt: f64) -> Result<(), abins_angular_rate::SolverError> {
+            self.1 += 1;
+            if self.1 < 10 { self.0.push(r, a, dt) } else { Ok(()) }
+        }
+        fn push_fused(
+            &mut self,
+            r: &[f64],
+            a: Option<&[f64]>,
+            g: &abins_angular_rate::GyroInformation,
+            dt: f64,
+        ) -> Result<(), abins_angular_rate::SolverError> {
+            self.0.push_fused(r, a, g, dt)
+        }
+        fn pop(&mut self) -> Option<abins_angular_rate::RateSolution> {
+            self.0.pop()
+        }
+        fn finish(&mut self) -> Result<(), abins_angular_rate::SolverError> {
+            self.0.finish()
+        }
+    }
+    let (g, readings, _) = at_rest();
+    let solver = abins_angular_rate::LeastSquares::builder(&g).reading_sigma(0.01).build().unwrap();
+    let mut stage = Losing(Direct::new(Box::new(solver)), 0);
+    let samples = (0..10i64).map(|k| (k as f64 * 1e-3, k * 1_000_000, &readings[..], None));
+    let mut solved = 0;
+    let err = run_stage(&mut stage, samples, crate::FIRST_SAMPLE_DT_S, |_, _| solved += 1).unwrap_err();
+    assert_eq!(solved, 9);
+    assert!(err.to_string().contains("solved 9 of 10 samples"), "{err}");
+}
