@@ -1,9 +1,10 @@
 //! The rows of a numeric CSV log, fast: the file is read in large blocks
 //! and each record is split on `,` in one pass over its bytes, its fields
-//! trimmed in place. A record with a `"` goes through the `csv` crate
-//! (quoted fields, `""` escapes, line breaks inside quotes), so every CSV
-//! file reads as the `csv` crate reads it; only unquoted rows, nearly all
-//! of a log, take the fast path.
+//! trimmed in place. A record with a `"` is read by a second, byte by byte
+//! pass that follows the `csv` crate's states (quoted fields, `""`
+//! escapes, line breaks inside quotes), so every CSV file reads as the
+//! `csv` crate reads it (checked against it on random texts); unquoted
+//! rows, nearly all of a log, take the fast path.
 //!
 //! As `csv` does: records end at `\n`, `\r` or `\r\n`; empty lines are
 //! skipped; a leading UTF-8 byte-order mark is dropped; every record must
@@ -243,7 +244,8 @@ impl CsvRows {
     }
 
     /// A record with a quote: up to its first line break outside a quoted
-    /// field, read by the `csv` crate.
+    /// field, its fields unquoted as the `csv` crate reads them
+    /// ([`Quoting`]).
     fn split_quoted(&mut self, line: u64) -> Result<(), ReplayError> {
         let end = loop {
             let bytes = &self.buf[self.start..self.end];
@@ -254,28 +256,32 @@ impl CsvRows {
             }
         };
         let bytes = &self.buf[self.start..self.start + end];
-        let mut reader = csv::ReaderBuilder::new().has_headers(false).flexible(true).from_reader(bytes);
-        let mut record = csv::ByteRecord::new();
-        let read = reader.read_byte_record(&mut record);
-        if read.is_ok() && reader.position().byte() != end as u64 {
-            // The scan and `csv` saw different records: an error, never
-            // the rest of them dropped.
-            return Err(self.row_err(line, "CSV parse error: a quoted record that does not end where it seems".into()));
-        }
-        let mut text = String::new();
-        self.fields.clear();
-        match read {
-            Ok(true) => {
-                for (k, field) in record.iter().enumerate() {
-                    let field = std::str::from_utf8(field)
-                        .map_err(|_| self.row_err(line, format!("field {} is not UTF-8 text", k + 1)))?
-                        .trim();
-                    self.fields.push(text.len()..text.len() + field.len());
-                    text.push_str(field);
+        let mut raw = Vec::with_capacity(end);
+        let mut ranges = Vec::new();
+        let (mut state, mut field_start) = (Quoting::FieldStart, 0);
+        for &b in bytes {
+            let (next, byte) = state.next(b);
+            state = next;
+            match byte {
+                Byte::Keep => raw.push(b),
+                Byte::Drop => {}
+                Byte::FieldEnd => {
+                    ranges.push(field_start..raw.len());
+                    field_start = raw.len();
                 }
+                // `end` is the record's first end: not inside `bytes`.
+                Byte::RecordEnd => break,
             }
-            Ok(false) => self.fields.push(0..0),
-            Err(e) => return Err(self.row_err(line, format!("CSV parse error: {e}"))),
+        }
+        ranges.push(field_start..raw.len());
+        let mut text = String::with_capacity(raw.len());
+        self.fields.clear();
+        for (k, r) in ranges.into_iter().enumerate() {
+            let field = std::str::from_utf8(&raw[r])
+                .map_err(|_| self.row_err(line, format!("field {} is not UTF-8 text", k + 1)))?
+                .trim();
+            self.fields.push(text.len()..text.len() + field.len());
+            text.push_str(field);
         }
         self.line += bytes.iter().filter(|&&b| b == b'\n').count() as u64;
         self.start += end;
@@ -321,32 +327,57 @@ impl CsvRows {
     }
 }
 
-/// Where the record at the start of `bytes` ends (its first `\n` or `\r`
-/// outside a quoted field), as the `csv` crate reads it: a `"` opens a
-/// quoted field only as a field's first byte, `""` inside one is a quote,
-/// and after the closing quote the field goes on unquoted (a `"` there, or
-/// anywhere in an unquoted field, is an ordinary byte). `None`: not in
-/// `bytes`.
-fn quoted_record_end(bytes: &[u8]) -> Option<usize> {
-    #[derive(Clone, Copy)]
-    enum State {
-        FieldStart,
-        Unquoted,
-        Quoted,
-        /// A `"` in a quoted field: the closing quote, or the first of `""`.
-        QuoteInQuoted,
+/// Where a field of a record with quotes stands, as the `csv` crate
+/// reads it (RFC 4180 with its leniencies): a `"` opens a quoted field
+/// only as the field's first byte, `""` inside one is a quote, and after
+/// the closing quote the field goes on unquoted; a `"` there, or anywhere
+/// in an unquoted field, is an ordinary byte.
+#[derive(Debug, Clone, Copy)]
+enum Quoting {
+    FieldStart,
+    Unquoted,
+    Quoted,
+    /// A `"` in a quoted field: the closing quote, or the first of `""`.
+    QuoteInQuoted,
+}
+
+/// What a byte of a record with quotes is.
+#[derive(Debug, Clone, Copy)]
+enum Byte {
+    /// Part of the field's text.
+    Keep,
+    /// A quote that opens, closes or escapes.
+    Drop,
+    FieldEnd,
+    RecordEnd,
+}
+
+impl Quoting {
+    /// The state after `b`, and what `b` is.
+    fn next(self, b: u8) -> (Quoting, Byte) {
+        use Quoting::*;
+        match (self, b) {
+            (Quoted, b'"') => (QuoteInQuoted, Byte::Drop),
+            (Quoted, _) => (Quoted, Byte::Keep),
+            (QuoteInQuoted, b'"') => (Quoted, Byte::Keep),
+            (FieldStart, b'"') => (Quoted, Byte::Drop),
+            (_, b',') => (FieldStart, Byte::FieldEnd),
+            (_, b'\n' | b'\r') => (self, Byte::RecordEnd),
+            _ => (Unquoted, Byte::Keep),
+        }
     }
-    let mut state = State::FieldStart;
+}
+
+/// Where the record at the start of `bytes` ends: its first `\n` or `\r`
+/// outside a quoted field ([`Quoting`]). `None`: not in `bytes`.
+fn quoted_record_end(bytes: &[u8]) -> Option<usize> {
+    let mut state = Quoting::FieldStart;
     for (i, &b) in bytes.iter().enumerate() {
-        state = match (state, b) {
-            (State::Quoted, b'"') => State::QuoteInQuoted,
-            (State::Quoted, _) => State::Quoted,
-            (State::QuoteInQuoted, b'"') => State::Quoted,
-            (State::FieldStart, b'"') => State::Quoted,
-            (_, b',') => State::FieldStart,
-            (_, b'\n' | b'\r') => return Some(i),
-            _ => State::Unquoted,
-        };
+        let (next, byte) = state.next(b);
+        if let Byte::RecordEnd = byte {
+            return Some(i);
+        }
+        state = next;
     }
     None
 }
@@ -478,6 +509,18 @@ mod tests {
         let (lines, fields): (Vec<u64>, Vec<Vec<String>>) = by_rows(&path).into_iter().unzip();
         assert_eq!(fields, by_csv(&text));
         assert!(lines.iter().enumerate().all(|(k, &line)| line == k as u64 + 1));
+        // The same with every field quoted, some over two lines, so that
+        // quoted records straddle the block edges too.
+        let mut text = String::from("\"t\",\"v\"\n");
+        for k in 0..60_000 {
+            let brk = if k % 7 == 0 { "\n" } else { "" };
+            text.push_str(&format!("\"{k}\",\"{}{brk}\"\"\"\n", "7".repeat(k % 23)));
+        }
+        let path = dir.path().join("quoted.csv");
+        std::fs::write(&path, &text).unwrap();
+        let (_, fields): (Vec<u64>, Vec<Vec<String>>) = by_rows(&path).into_iter().unzip();
+        assert_eq!(fields, by_csv(&text));
+        assert_eq!(fields.len(), 60_001);
         let path = dir.path().join("endless.csv");
         std::fs::write(&path, format!("a,b\n1,{}", "2".repeat(super::MAX_CSV_LINE_BYTES + 10))).unwrap();
         let (mut rows, _) = CsvRows::open(&path).unwrap();
