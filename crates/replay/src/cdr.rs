@@ -319,12 +319,14 @@ impl CdrWriter {
 
     /// Start a message at the end of `buf`, after what it holds (the
     /// alignment counts from the message's start).
+    #[inline]
     pub fn appending(mut buf: Vec<u8>) -> Self {
         let origin = buf.len();
         buf.extend_from_slice(&CDR_LE_HEADER);
         CdrWriter { buf, origin }
     }
 
+    #[inline]
     fn align(&mut self, size: usize) {
         let pos = self.buf.len() - self.origin - 4;
         let pad = (size - pos % size) % size;
@@ -359,18 +361,21 @@ impl CdrWriter {
     }
 
     /// `uint32`.
+    #[inline]
     pub fn write_u32(&mut self, v: u32) {
         self.align(4);
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
 
     /// `float64`.
+    #[inline]
     pub fn write_f64(&mut self, v: f64) {
         self.align(8);
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
 
     /// Fixed-size `float64[N]`.
+    #[inline]
     pub fn write_f64_array(&mut self, v: &[f64]) {
         for x in v {
             self.write_f64(*x);
@@ -380,11 +385,13 @@ impl CdrWriter {
     /// Sequence length prefix. Panics only if a sequence has more than
     /// 2³² − 1 elements, which no caller of this crate can build in memory
     /// for a message.
+    #[inline]
     pub fn write_sequence_len(&mut self, len: usize) {
         self.write_u32(u32::try_from(len).expect("CDR sequences hold fewer than 2^32 elements"));
     }
 
     /// `string` (length with NUL, bytes, NUL).
+    #[inline]
     pub fn write_string(&mut self, s: &str) {
         self.write_sequence_len(s.len() + 1);
         self.buf.extend_from_slice(s.as_bytes());
@@ -407,6 +414,7 @@ impl CdrWriter {
 
     /// The buffer: what it held before the message, then the message,
     /// header included.
+    #[inline]
     pub fn into_bytes(self) -> Vec<u8> {
         self.buf
     }

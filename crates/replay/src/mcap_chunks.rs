@@ -69,22 +69,28 @@ trait Put {
 }
 
 impl Put for Vec<u8> {
+    #[inline]
     fn u8(&mut self, v: u8) {
         self.push(v);
     }
+    #[inline]
     fn u16(&mut self, v: u16) {
         self.extend_from_slice(&v.to_le_bytes());
     }
+    #[inline]
     fn u32(&mut self, v: u32) {
         self.extend_from_slice(&v.to_le_bytes());
     }
+    #[inline]
     fn u64(&mut self, v: u64) {
         self.extend_from_slice(&v.to_le_bytes());
     }
+    #[inline]
     fn string(&mut self, s: &str) {
         self.u32(s.len() as u32);
         self.extend_from_slice(s.as_bytes());
     }
+    #[inline]
     fn record(&mut self, opcode: u8, body: impl FnOnce(&mut Vec<u8>)) {
         self.push(opcode);
         let at = self.len();
@@ -93,6 +99,7 @@ impl Put for Vec<u8> {
         let len = (self.len() - at - 8) as u64;
         self[at..at + 8].copy_from_slice(&len.to_le_bytes());
     }
+    #[inline]
     fn prefixed(&mut self, body: impl FnOnce(&mut Vec<u8>)) {
         let at = self.len();
         self.u32(0);
@@ -328,6 +335,7 @@ impl Drop for ChunkedFile {
     }
 }
 
+#[inline]
 fn widen(bounds: Option<(u64, u64)>, t: u64) -> (u64, u64) {
     match bounds {
         Some((lo, hi)) => (lo.min(t), hi.max(t)),

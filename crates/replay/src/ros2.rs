@@ -110,6 +110,7 @@ impl Time {
     }
 
     /// Time from integer nanoseconds; `None` outside the `int32` seconds range.
+    #[inline]
     pub fn from_nanos(ns: i64) -> Option<Time> {
         let sec = ns.div_euclid(1_000_000_000);
         let nanosec = ns.rem_euclid(1_000_000_000) as u32;
