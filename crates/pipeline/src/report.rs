@@ -5,7 +5,7 @@
 use crate::replay::{Sink, Solved};
 use crate::{BandSummary, PipelineError, Summary, WriteBehind};
 use abins_navigation::{NavState, StateDifference};
-use abins_replay::{ReplayError, Staged, StagedDir};
+use abins_replay::{FloatRows, ReplayError, Staged, StagedDir};
 use abins_report::{Chart, Mark, Series};
 use std::io::Write;
 use std::path::Path;
@@ -282,71 +282,46 @@ pub fn timeseries_values(s: &Solved<'_>) -> [f64; 24] {
 /// 20 MB).
 const WRITE_BACK_ROWS: u64 = 1 << 16;
 
-/// `timeseries.csv` as it is written: rows formatted into blocks that go
-/// to the file in one write each (past its buffer, one copy fewer).
+/// `timeseries.csv` as it is written ([`FloatRows`]: an empty field for
+/// NaN, where a reference is absent).
 struct TimeseriesCsv {
     file: std::io::BufWriter<std::fs::File>,
     /// Where the file will be, for errors.
     path: std::path::PathBuf,
-    block: Vec<u8>,
+    block: FloatRows,
     rows: u64,
 }
 
 impl TimeseriesCsv {
-    /// Bytes gathered before a block is written (above the file's 8 KiB
-    /// buffer, so it passes straight through).
-    const BLOCK_BYTES: usize = 64 * 1024;
-
     /// Start the file in `dir`, with its header.
     fn create(dir: &StagedDir) -> Result<Self, PipelineError> {
-        let mut csv = TimeseriesCsv {
-            file: dir.create_file("timeseries.csv")?,
-            path: dir.final_path().join("timeseries.csv"),
-            block: Vec::with_capacity(Self::BLOCK_BYTES + 1024),
-            rows: 0,
-        };
-        csv.block.extend_from_slice(TIMESERIES_COLUMNS.join(",").as_bytes());
-        csv.block.push(b'\n');
-        Ok(csv)
+        let mut file = dir.create_file("timeseries.csv")?;
+        let path = dir.final_path().join("timeseries.csv");
+        writeln!(file, "{}", TIMESERIES_COLUMNS.join(","))
+            .map_err(|error| ReplayError::Io { path: path.clone(), error })?;
+        Ok(TimeseriesCsv { file, path, block: FloatRows::new(""), rows: 0 })
     }
 
-    /// One row: serde_json's shortest round-trip floats (several times
-    /// faster than `{}`), an empty field for NaN, `inf`/`-inf`.
+    fn io_err(&self) -> impl Fn(std::io::Error) -> ReplayError + '_ {
+        |error| ReplayError::Io { path: self.path.clone(), error }
+    }
+
+    /// One row.
     fn write(&mut self, values: &[f64; 24]) -> Result<(), ReplayError> {
-        for (i, v) in values.iter().enumerate() {
-            if i > 0 {
-                self.block.push(b',');
-            }
-            if v.is_finite() {
-                // Writing to a Vec cannot fail.
-                let _ = serde_json::to_writer(&mut self.block, v);
-            } else if v.is_infinite() {
-                self.block.extend_from_slice(if *v > 0.0 { b"inf" } else { b"-inf" });
-            }
-        }
-        self.block.push(b'\n');
+        self.block.push(&mut self.file, values).map_err(self.io_err())?;
         self.rows += 1;
-        if self.block.len() >= Self::BLOCK_BYTES {
-            self.write_block()?;
-        }
         if self.rows.is_multiple_of(WRITE_BACK_ROWS) {
             // A long file's final sync then waits for its tail only.
-            self.file.flush().map_err(|error| ReplayError::Io { path: self.path.clone(), error })?;
+            self.file.flush().map_err(self.io_err())?;
             abins_replay::start_write_back(self.file.get_ref());
         }
         Ok(())
     }
 
-    fn write_block(&mut self) -> Result<(), ReplayError> {
-        self.file.write_all(&self.block).map_err(|error| ReplayError::Io { path: self.path.clone(), error })?;
-        self.block.clear();
-        Ok(())
-    }
-
     /// Write the rest.
     fn finish(mut self) -> Result<(), ReplayError> {
-        self.write_block()?;
-        self.file.flush().map_err(|error| ReplayError::Io { path: self.path.clone(), error })
+        self.block.write_out(&mut self.file).map_err(self.io_err())?;
+        self.file.flush().map_err(self.io_err())
     }
 }
 

@@ -38,7 +38,7 @@ pub struct NavCsvWriter {
     path: PathBuf,
     out: AtomicFile,
     rows: u64,
-    block: RowBlock,
+    block: FloatRows,
 }
 
 fn write_err(path: &Path) -> impl Fn(std::io::Error) -> ReplayError + '_ {
@@ -50,7 +50,7 @@ impl NavCsvWriter {
     pub fn create(path: &Path) -> Result<Self, ReplayError> {
         let mut out = AtomicFile::create(path)?;
         writeln!(out, "{NAV_HEADER}").map_err(write_err(path))?;
-        Ok(NavCsvWriter { path: path.to_owned(), out, rows: 0, block: RowBlock::default() })
+        Ok(NavCsvWriter { path: path.to_owned(), out, rows: 0, block: FloatRows::new("NaN") })
     }
 
     /// Append one state ([`nav_row`]).
@@ -76,65 +76,65 @@ impl NavCsvWriter {
     }
 }
 
-/// Rows gathered into blocks of about [`RowBlock::BYTES`]: a full block
-/// goes to the file in one write, which the file's buffer hands straight
-/// to the system (row by row, every byte was copied once more, into that
-/// buffer).
-#[derive(Debug, Default)]
-struct RowBlock {
+/// Rows of floats as CSV text, gathered into blocks of about
+/// [`FloatRows::BLOCK_BYTES`]: a full block goes to the file in one write,
+/// which a file's 8 KiB buffer hands straight to the system (row by row,
+/// every byte was copied once more, into that buffer). The one float
+/// format of every CSV abins writes: the shortest text that reads back to
+/// the same `f64` (serde_json's printer: `1.5`, `100.0`, `-0.0`, `1e-7`,
+/// `4.973042830621006e-17`), `inf`, `-inf`, and NaN as the writer chooses;
+/// what `str::parse`, numpy and pandas read back to the same bits, and
+/// several times faster than `{}` (which also spells 5e-17 with 16 zeros).
+#[derive(Debug)]
+pub struct FloatRows {
     text: Vec<u8>,
+    nan: &'static str,
 }
 
-impl RowBlock {
-    /// Above the output file's buffer (8 KiB), so a block bypasses it.
-    const BYTES: usize = 64 * 1024;
+impl FloatRows {
+    /// Bytes gathered before a block is written.
+    pub const BLOCK_BYTES: usize = 64 * 1024;
 
-    /// Append `values` as one row, and write the block out once full.
-    fn push(&mut self, out: &mut impl Write, values: &[f64]) -> std::io::Result<()> {
-        push_row(&mut self.text, values);
-        if self.text.len() >= Self::BYTES {
+    /// Rows that spell NaN as `nan` (`"NaN"`, or `""`: an empty field).
+    pub fn new(nan: &'static str) -> Self {
+        FloatRows { text: Vec::new(), nan }
+    }
+
+    /// Append `values` as one `\n`-terminated row, and write the block to
+    /// `out` once full.
+    pub fn push(&mut self, out: &mut impl Write, values: &[f64]) -> std::io::Result<()> {
+        for (k, &x) in values.iter().enumerate() {
+            if k > 0 {
+                self.text.push(b',');
+            }
+            if x.is_finite() {
+                // Writing to a Vec cannot fail.
+                let _ = serde_json::to_writer(&mut self.text, &x);
+            } else {
+                let word = if x.is_nan() {
+                    self.nan
+                } else if x > 0.0 {
+                    "inf"
+                } else {
+                    "-inf"
+                };
+                self.text.extend_from_slice(word.as_bytes());
+            }
+        }
+        self.text.push(b'\n');
+        if self.text.len() >= Self::BLOCK_BYTES {
             self.write_out(out)?;
         }
         Ok(())
     }
 
-    /// Write what the block holds and empty it.
-    fn write_out(&mut self, out: &mut impl Write) -> std::io::Result<()> {
+    /// Write what the block holds to `out` and empty it (at the end, and
+    /// before anything else is written to `out`).
+    pub fn write_out(&mut self, out: &mut impl Write) -> std::io::Result<()> {
         out.write_all(&self.text)?;
         self.text.clear();
         Ok(())
     }
-}
-
-/// Append `x` as the shortest decimal text that reads back to it
-/// (serde_json's float printer: `1.5`, `100.0`, `-0.0`, `1e-7`,
-/// `4.973042830621006e-17`), or `NaN`, `inf`, `-inf`: what `str::parse`,
-/// numpy and pandas read back to the same bits. Several times faster than
-/// `{}`, which also spells 5e-17 with 16 zeros.
-fn push_f64(out: &mut Vec<u8>, x: f64) {
-    if x.is_finite() {
-        // Writing to a Vec cannot fail.
-        let _ = serde_json::to_writer(&mut *out, &x);
-    } else {
-        out.extend_from_slice(if x.is_nan() {
-            b"NaN"
-        } else if x > 0.0 {
-            b"inf"
-        } else {
-            b"-inf"
-        });
-    }
-}
-
-/// Append `values` as one CSV row, `\n`-terminated, to `line`.
-fn push_row(line: &mut Vec<u8>, values: &[f64]) {
-    for (k, &x) in values.iter().enumerate() {
-        if k > 0 {
-            line.push(b',');
-        }
-        push_f64(line, x);
-    }
-    line.push(b'\n');
 }
 
 /// Writes an IMU log in the form [`crate::ImuCsvReader`] reads.
@@ -142,7 +142,7 @@ fn push_row(line: &mut Vec<u8>, values: &[f64]) {
 pub struct ImuCsvWriter {
     path: PathBuf,
     out: AtomicFile,
-    block: RowBlock,
+    block: FloatRows,
 }
 
 impl ImuCsvWriter {
@@ -150,7 +150,7 @@ impl ImuCsvWriter {
     pub fn create(path: &Path, form: ImuForm) -> Result<Self, ReplayError> {
         let mut out = AtomicFile::create(path)?;
         writeln!(out, "{}", form.columns().join(",")).map_err(write_err(path))?;
-        Ok(ImuCsvWriter { path: path.to_owned(), out, block: RowBlock::default() })
+        Ok(ImuCsvWriter { path: path.to_owned(), out, block: FloatRows::new("NaN") })
     }
 
     /// Append one row: the time and the two triads (rate/accel or theta/dv).
@@ -177,7 +177,7 @@ mod tests {
     #[test]
     fn regress_every_row_reaches_the_file_across_blocks() {
         let dir = tempfile::tempdir().unwrap();
-        let n = 3 * RowBlock::BYTES / 100 + 17; // rows are about 180 and 120 bytes
+        let n = 3 * FloatRows::BLOCK_BYTES / 100 + 17; // rows are about 180 and 120 bytes
         let state = |k: usize| {
             let t = k as f64 * 0.01;
             NavState {
@@ -233,13 +233,20 @@ mod tests {
             values.push((state >> 11) as f64 / (1u64 << 53) as f64 * 720.0 - 360.0);
         }
         values.extend([f64::NAN, f64::INFINITY, -f64::INFINITY]);
+        let mut rows = FloatRows::new("NaN");
         let mut out = Vec::new();
         for x in values {
-            out.clear();
-            push_f64(&mut out, x);
-            let text = std::str::from_utf8(&out).unwrap();
+            rows.push(&mut out, &[x]).unwrap();
+            rows.write_out(&mut out).unwrap();
+            let text = std::str::from_utf8(&out).unwrap().trim_end_matches('\n');
             let back: f64 = text.parse().unwrap_or_else(|_| panic!("{text:?} does not parse"));
             assert!(back.to_bits() == x.to_bits() || (x.is_nan() && back.is_nan()), "{x:?} printed {text:?}");
+            out.clear();
         }
+        // NaN as the writer spells it: an empty field.
+        let mut rows = FloatRows::new("");
+        rows.push(&mut out, &[1.5, f64::NAN, -f64::INFINITY]).unwrap();
+        rows.write_out(&mut out).unwrap();
+        assert_eq!(out, b"1.5,,-inf\n");
     }
 }
