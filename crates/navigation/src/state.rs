@@ -63,9 +63,7 @@ impl NavState {
             ),
         }
     }
-}
 
-impl NavState {
     /// The north and east parts of [`NavState::difference`] alone, m (a
     /// track to plot needs no attitude difference).
     pub fn north_east_m(&self, reference: &NavState) -> (f64, f64) {

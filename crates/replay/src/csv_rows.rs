@@ -458,8 +458,7 @@ mod tests {
 
         /// Any text over the bytes that matter (separators, both line
         /// breaks, quotes, white space, a non-ASCII letter) reads as `csv`
-        /// reads it, or is an error where `csv` fails too: never other
-        /// records, never fewer.
+        /// reads it: no error, never other records, never fewer.
         #[test]
         fn val_any_text_reads_as_csv_reads_it(
             body in proptest::collection::vec(proptest::sample::select(
@@ -470,8 +469,11 @@ mod tests {
             let path = dir.path().join("p.csv");
             std::fs::write(&path, &text).unwrap();
             let mut reader = csv::ReaderBuilder::new().has_headers(false).flexible(true).from_reader(text.as_bytes());
-            let want: Result<Vec<Vec<String>>, _> =
-                reader.records().map(|r| r.map(|r| r.iter().map(|f| f.trim().to_owned()).collect())).collect();
+            // Flexible, on UTF-8 text, `csv` reads anything.
+            let want: Vec<Vec<String>> = reader
+                .records()
+                .map(|r| r.expect("csv reads it").iter().map(|f| f.trim().to_owned()).collect())
+                .collect();
             let (mut rows, header) = CsvRows::open(&path).unwrap();
             rows.width = None;
             let mut got = vec![header];
@@ -486,13 +488,8 @@ mod tests {
                     }
                 }
             }
-            match want {
-                Ok(want) => {
-                    proptest::prop_assert!(!failed, "{text:?}: an error where csv reads {want:?}");
-                    proptest::prop_assert_eq!(got, want, "{:?}", text);
-                }
-                Err(_) => proptest::prop_assert!(failed, "{text:?}: read {got:?} where csv fails"),
-            }
+            proptest::prop_assert!(!failed, "{text:?}: an error where csv reads {want:?}");
+            proptest::prop_assert_eq!(got, want, "{:?}", text);
         }
     }
 

@@ -71,11 +71,13 @@ impl std::fmt::Debug for McapOut {
     }
 }
 
-/// zstd level of every chunk (see [`McapOut::create`]). Measured on a
-/// replay with every topic at the log's rate (200 000 six-radial samples:
-/// 2.1 M messages, 201 MiB of records; 2 cores, the log read on a third
-/// thread): levels 1 and −3 took 1.46–1.57 and 1.37–1.42 s end to end and
-/// made files of 94.4 and 101.2 MB; −6 was no faster and made 125 MB.
+/// zstd level of every chunk (see [`McapOut::create`]). Measured on the
+/// default replay output of 200 000 six-radial samples (the per-sample
+/// topics at the log's 1 kHz, the display topics at 100 Hz: 2.1 M
+/// messages, 201 MiB of records; 2 cores): levels 1 and −3 took 1.46–1.57
+/// and 1.37–1.42 s end to end and made files of 94.4 and 101.2 MB; −6 made
+/// 125 MB, −20 150 MB and −100 223 MB (more than the records: they are
+/// mostly floats) in times within the noise of −3's.
 pub const ZSTD_LEVEL: i32 = -3;
 
 /// What a ROS 2 publisher of this log would have offered (rosbag2's
