@@ -477,14 +477,11 @@ impl Outputs {
 
     /// Write the report's summary and plots, then make every output appear.
     pub fn commit(self, summary: &Summary) -> Result<(), PipelineError> {
-        let mut staged = Vec::new();
-        if let Some(o) = self.mcap {
-            staged.push(o.stage()?);
-        }
-        if let Some(r) = self.report {
-            staged.push(r.finish(summary)?);
-        }
-        Ok(abins_replay::commit_all(staged)?)
+        // The report first: its plots render while the MCAP's writer thread
+        // compresses the last chunks.
+        let report = self.report.map(|r| r.finish(summary)).transpose()?;
+        let mcap = self.mcap.map(McapSink::stage).transpose()?;
+        Ok(abins_replay::commit_all(mcap.into_iter().chain(report).collect())?)
     }
 }
 

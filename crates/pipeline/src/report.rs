@@ -388,18 +388,27 @@ impl ReportWriter {
         Ok(())
     }
 
-    /// Complete the CSV, write `summary.json` and the plots; the report
-    /// appears when the returned [`Staged`] is committed.
+    /// Write the plots, complete the CSV and write `summary.json`; the
+    /// report appears when the returned [`Staged`] is committed.
     pub fn finish(self, summary: &Summary) -> Result<Staged, PipelineError> {
         let write_err = |dir: &StagedDir| {
             let path = dir.final_path().to_owned();
             move |error| ReplayError::Io { path, error }
         };
+        // The plots first: they render while the CSV's thread (and the
+        // output MCAP's) write what is still queued.
+        render(&self.dir, &self.charts(summary))?;
         self.csv.finish()?.finish()?;
         let json = serde_json::to_string_pretty(summary)
             .map_err(|e| PipelineError::Data(format!("the summary as JSON: {e}")))?;
         let mut f = self.dir.create_file("summary.json")?;
         f.write_all(json.as_bytes()).and_then(|_| f.flush()).map_err(write_err(&self.dir))?;
+        Ok(self.dir.stage()?)
+    }
+
+    /// The report's plots: file name, chart, width and height in pixels.
+    fn charts(&self, summary: &Summary) -> Vec<Plot> {
+        let mut plots = Vec::new();
         let series = |name: &str, t: &Thinned| Series { name: name.into(), points: t.points.clone(), mark: Mark::Line };
         let p = &self.plots;
         let charts = [
@@ -445,7 +454,7 @@ impl ReportWriter {
                 series: s,
                 ..Default::default()
             };
-            chart.write_png(&self.dir.path_of(file), 1000, 560)?;
+            plots.push(Plot { file, chart, size_px: (1000, 560) });
         }
         // The accelerometric rate against the gyros: over time, zoomed on
         // the busiest seconds, and the relative error against the rate
@@ -458,7 +467,7 @@ impl ReportWriter {
                 series: vec![series("accelerometric", &p[11]), series("gyro", &p[12])],
                 ..Default::default()
             };
-            chart.write_png(&self.dir.path_of("rate.png"), 1000, 560)?;
+            plots.push(Plot { file: "rate.png", chart, size_px: (1000, 560) });
         }
         if let Some((tp, window)) = self.zoom.finish().filter(|(_, w)| w.len() > 1) {
             let mut zoom = Vec::new();
@@ -483,7 +492,7 @@ impl ReportWriter {
                 series: zoom,
                 ..Default::default()
             };
-            chart.write_png(&self.dir.path_of("rate_zoom.png"), 1000, 560)?;
+            plots.push(Plot { file: "rate_zoom.png", chart, size_px: (1000, 560) });
         }
         if !p[13].points.is_empty() {
             let mut s = vec![Series { name: "samples".into(), points: p[13].points.clone(), mark: Mark::Dots }];
@@ -511,7 +520,7 @@ impl ReportWriter {
                 series: s,
                 ..Default::default()
             };
-            chart.write_png(&self.dir.path_of("rate_error_vs_rate.png"), 1000, 560)?;
+            plots.push(Plot { file: "rate_error_vs_rate.png", chart, size_px: (1000, 560) });
         }
         // Attitude scored by gravity at the static poses.
         if !summary.static_poses.is_empty() {
@@ -541,7 +550,7 @@ impl ReportWriter {
                     series: s,
                     ..Default::default()
                 };
-                chart.write_png(&self.dir.path_of("tilt_error.png"), 1000, 560)?;
+                plots.push(Plot { file: "tilt_error.png", chart, size_px: (1000, 560) });
             }
         }
         let track: Vec<Series> = [(8, "accelerometric"), (9, "gyro-based"), (10, "truth")]
@@ -556,9 +565,40 @@ impl ReportWriter {
             series: track,
             ..Default::default()
         };
-        chart.write_png(&self.dir.path_of("trajectory.png"), 900, 800)?;
-        Ok(self.dir.stage()?)
+        plots.push(Plot { file: "trajectory.png", chart, size_px: (900, 800) });
+        plots
     }
+}
+
+/// One PNG of the report.
+struct Plot {
+    file: &'static str,
+    chart: Chart,
+    size_px: (u32, u32),
+}
+
+/// Render `plots` into `dir`, on as many threads as there are cores (each
+/// thread takes the next plot not yet started); the first error is returned.
+fn render(dir: &StagedDir, plots: &[Plot]) -> Result<(), PipelineError> {
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).clamp(1, plots.len().max(1));
+    let work = || -> Result<(), abins_report::ReportError> {
+        loop {
+            let Some(p) = plots.get(next.fetch_add(1, std::sync::atomic::Ordering::Relaxed)) else {
+                return Ok(());
+            };
+            p.chart.write_png(&dir.path_of(p.file), p.size_px.0, p.size_px.1)?;
+        }
+    };
+    std::thread::scope(|s| {
+        let helpers: Vec<_> = (1..threads).map(|_| s.spawn(work)).collect();
+        let mine = work();
+        let theirs = helpers.into_iter().map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)));
+        // Every thread is joined before the first error is returned.
+        let all: Vec<_> = std::iter::once(mine).chain(theirs).collect();
+        all.into_iter().collect::<Result<(), _>>()
+    })?;
+    Ok(())
 }
 
 impl Sink for ReportWriter {
