@@ -326,11 +326,18 @@ impl CdrWriter {
         CdrWriter { buf, origin }
     }
 
+    /// Pad to a multiple of `N` (1, 2, 4 or 8) from the message start, then
+    /// append `bytes`: one 16-byte copy of the padding and the value, and
+    /// the excess cut (no call to memset or memcpy for a primitive).
     #[inline]
-    fn align(&mut self, size: usize) {
-        let pos = self.buf.len() - self.origin - 4;
-        let pad = (size - pos % size) % size;
-        self.buf.resize(self.buf.len() + pad, 0);
+    fn put<const N: usize>(&mut self, bytes: [u8; N]) {
+        const { assert!(N.is_power_of_two() && N <= 8) };
+        let len = self.buf.len();
+        let pad = (len - self.origin - 4).wrapping_neg() & (N - 1);
+        let mut padded = [0u8; 16];
+        padded[pad..pad + N].copy_from_slice(&bytes);
+        self.buf.extend_from_slice(&padded);
+        self.buf.truncate(len + pad + N);
     }
 
     /// `uint8` / `byte`.
@@ -350,35 +357,35 @@ impl CdrWriter {
 
     /// `uint16`.
     pub fn write_u16(&mut self, v: u16) {
-        self.align(2);
-        self.buf.extend_from_slice(&v.to_le_bytes());
+        self.put(v.to_le_bytes());
     }
 
     /// `int32`.
+    #[inline]
     pub fn write_i32(&mut self, v: i32) {
-        self.align(4);
-        self.buf.extend_from_slice(&v.to_le_bytes());
+        self.put(v.to_le_bytes());
     }
 
     /// `uint32`.
     #[inline]
     pub fn write_u32(&mut self, v: u32) {
-        self.align(4);
-        self.buf.extend_from_slice(&v.to_le_bytes());
+        self.put(v.to_le_bytes());
     }
 
     /// `float64`.
     #[inline]
     pub fn write_f64(&mut self, v: f64) {
-        self.align(8);
-        self.buf.extend_from_slice(&v.to_le_bytes());
+        self.put(v.to_le_bytes());
     }
 
-    /// Fixed-size `float64[N]`.
+    /// Fixed-size `float64[N]`: the first element aligned, the rest then
+    /// aligned already.
     #[inline]
     pub fn write_f64_array(&mut self, v: &[f64]) {
-        for x in v {
-            self.write_f64(*x);
+        let Some((first, rest)) = v.split_first() else { return };
+        self.write_f64(*first);
+        for x in rest {
+            self.buf.extend_from_slice(&x.to_le_bytes());
         }
     }
 
@@ -447,6 +454,28 @@ mod tests {
         assert_eq!(r.read_string().unwrap(), "ab");
         assert_eq!(r.read_u16().unwrap(), 3);
         assert_eq!(r.remaining(), 0);
+        // Appended after bytes that are not a multiple of 8 (a message in a
+        // chunk), the padding counts from the message's own start.
+        for before in 0..9 {
+            let mut w = CdrWriter::appending(vec![0xAA; before]);
+            w.write_u8(7);
+            w.write_f64(1.5);
+            w.write_string("ab");
+            w.write_u16(3);
+            w.write_f64_array(&[2.5, -0.0]);
+            let mut alone = CdrWriter::new();
+            alone.write_u8(7);
+            alone.write_f64(1.5);
+            alone.write_string("ab");
+            alone.write_u16(3);
+            alone.write_f64_array(&[2.5, -0.0]);
+            let (with, alone) = (w.into_bytes(), alone.into_bytes());
+            assert_eq!((&with[..before], &with[before..]), (&vec![0xAA; before][..], &alone[..]));
+            // The u16 ends at body offset 26: 6 bytes of padding, the array
+            // at body offset 32 (byte 36 with the header).
+            assert_eq!(alone.len(), 36 + 16);
+            assert_eq!(&alone[36..], [2.5f64.to_le_bytes(), (-0.0f64).to_le_bytes()].concat());
+        }
     }
 
     #[test]

@@ -50,6 +50,9 @@ mod op {
 /// files differ by 0.2 %.
 const CHUNK_BYTES: usize = 1 << 22;
 
+/// A Message record's bytes before its data.
+const MESSAGE_HEAD_BYTES: usize = 1 + 8 + 2 + 4 + 8 + 8;
+
 /// Chunks in flight between the caller and the writer thread (bounds the
 /// memory when the disk or the compressor is slower than the chain).
 const CHUNKS_IN_FLIGHT: usize = 4;
@@ -181,8 +184,16 @@ struct Chunk {
 }
 
 impl Chunk {
-    fn with_capacity(bytes: usize) -> Self {
-        Chunk { records: Vec::with_capacity(bytes), ..Default::default() }
+    /// Room for [`CHUNK_BYTES`] and the message that crosses it.
+    fn new() -> Self {
+        Chunk { records: Vec::with_capacity(CHUNK_BYTES + CHUNK_BYTES / 8), ..Default::default() }
+    }
+
+    /// Empty it, keeping its memory.
+    fn clear(&mut self) {
+        self.records.clear();
+        self.bounds = None;
+        self.index.iter_mut().for_each(Vec::clear);
     }
 }
 
@@ -216,6 +227,9 @@ pub(crate) struct ChunkedFile {
     chunk: Chunk,
     totals: Totals,
     jobs: Option<SyncSender<Job>>,
+    /// Chunks the writer thread is done with, emptied, for reuse: their
+    /// memory is not faulted in again page by page.
+    spare: Receiver<Chunk>,
     thread: Option<JoinHandle<std::io::Result<AtomicFile>>>,
 }
 
@@ -224,14 +238,16 @@ impl ChunkedFile {
     /// first), compressing chunks with zstd at `level`.
     pub(crate) fn start(file: AtomicFile, profile: &str, library: &str, level: i32) -> std::io::Result<Self> {
         let (jobs, rx) = std::sync::mpsc::sync_channel(CHUNKS_IN_FLIGHT);
+        let (spare_tx, spare) = std::sync::mpsc::sync_channel(CHUNKS_IN_FLIGHT + 1);
         let header = header_record(profile, library);
         let thread = std::thread::Builder::new()
             .name("mcap-writer".into())
-            .spawn(move || write_file(file, &header, level, rx))?;
+            .spawn(move || write_file(file, &header, level, rx, spare_tx))?;
         Ok(ChunkedFile {
-            chunk: Chunk::with_capacity(CHUNK_BYTES + CHUNK_BYTES / 8),
+            chunk: Chunk::new(),
             totals: Totals::default(),
             jobs: Some(jobs),
+            spare,
             thread: Some(thread),
         })
     }
@@ -262,41 +278,55 @@ impl ChunkedFile {
         write: impl FnOnce(&mut CdrWriter),
     ) -> std::io::Result<()> {
         let c = &mut self.chunk;
-        let offset = c.records.len() as u64;
-        c.records.record(op::MESSAGE, |b| {
-            b.u16(channel);
-            b.u32(sequence);
-            b.u64(log_time_ns);
-            b.u64(log_time_ns);
-            let mut w = CdrWriter::appending(std::mem::take(b));
-            write(&mut w);
-            *b = w.into_bytes();
-        });
+        let offset = c.records.len();
+        // Opcode, the record length (set below), channel id, sequence, log
+        // and publish time, in one copy.
+        let mut head = [0u8; MESSAGE_HEAD_BYTES];
+        head[0] = op::MESSAGE;
+        head[9..11].copy_from_slice(&channel.to_le_bytes());
+        head[11..15].copy_from_slice(&sequence.to_le_bytes());
+        head[15..23].copy_from_slice(&log_time_ns.to_le_bytes());
+        head[23..31].copy_from_slice(&log_time_ns.to_le_bytes());
+        c.records.extend_from_slice(&head);
+        let mut w = CdrWriter::appending(std::mem::take(&mut c.records));
+        write(&mut w);
+        c.records = w.into_bytes();
+        let len = (c.records.len() - offset - 9) as u64;
+        c.records[offset + 1..offset + 9].copy_from_slice(&len.to_le_bytes());
         let slot = usize::from(channel);
         if c.index.len() <= slot {
             c.index.resize_with(slot + 1, Vec::new);
         }
-        c.index[slot].push((log_time_ns, offset));
+        c.index[slot].push((log_time_ns, offset as u64));
         c.bounds = Some(widen(c.bounds, log_time_ns));
-        let t = &mut self.totals;
-        t.messages += 1;
-        t.bounds = Some(widen(t.bounds, log_time_ns));
-        if t.channel_messages.len() <= slot {
-            t.channel_messages.resize(slot + 1, 0);
-        }
-        t.channel_messages[slot] += 1;
         if c.records.len() >= CHUNK_BYTES {
-            let full = std::mem::replace(&mut self.chunk, Chunk::with_capacity(CHUNK_BYTES + CHUNK_BYTES / 8));
-            self.send(Job::Chunk(full))?;
+            self.close_chunk()?;
         }
         Ok(())
+    }
+
+    /// Count the open chunk in the totals and send it to the writer thread.
+    fn close_chunk(&mut self) -> std::io::Result<()> {
+        let next = self.spare.try_recv().unwrap_or_else(|_| Chunk::new());
+        let full = std::mem::replace(&mut self.chunk, next);
+        let t = &mut self.totals;
+        if let Some((start, end)) = full.bounds {
+            t.bounds = Some(t.bounds.map_or((start, end), |(lo, hi)| (lo.min(start), hi.max(end))));
+        }
+        if t.channel_messages.len() < full.index.len() {
+            t.channel_messages.resize(full.index.len(), 0);
+        }
+        for (n, entries) in t.channel_messages.iter_mut().zip(&full.index) {
+            *n += entries.len() as u64;
+            t.messages += entries.len() as u64;
+        }
+        self.send(Job::Chunk(full))
     }
 
     /// Close the last chunk, write the summary, and hand back the file.
     pub(crate) fn finish(mut self) -> std::io::Result<AtomicFile> {
         if self.chunk.bounds.is_some() {
-            let last = std::mem::take(&mut self.chunk);
-            self.send(Job::Chunk(last))?;
+            self.close_chunk()?;
         }
         let totals = std::mem::take(&mut self.totals);
         self.send(Job::Finish(Box::new(totals)))?;
@@ -359,14 +389,21 @@ impl DataSection {
     }
 }
 
-/// The writer thread: data section from the jobs, then summary and footer.
-/// Returns the file, flushed, on `Finish`; an error if the jobs stop
-/// before it (the caller gave up: the file is dropped and removed).
-fn write_file(file: AtomicFile, header: &[u8], level: i32, jobs: Receiver<Job>) -> std::io::Result<AtomicFile> {
+/// The writer thread: data section from the jobs, then summary and footer;
+/// each chunk written goes back, emptied, to `spare`. Returns the file,
+/// flushed, on `Finish`; an error if the jobs stop before it (the caller
+/// gave up: the file is dropped and removed).
+fn write_file(
+    file: AtomicFile,
+    header: &[u8],
+    level: i32,
+    jobs: Receiver<Job>,
+    spare: SyncSender<Chunk>,
+) -> std::io::Result<AtomicFile> {
     let mut data = DataSection { file, at: 0, crc: crc32fast::Hasher::new() };
     data.put(MAGIC)?;
     data.put(header)?;
-    let mut compressor = zstd::bulk::Compressor::new(level)?;
+    let mut compressor = Compressor { zstd: zstd::bulk::Compressor::new(level)?, out: Vec::new() };
     let mut chunk_indexes = Vec::new();
     let mut chunks = 0u32;
     let mut metadata_indexes = Vec::new();
@@ -382,11 +419,14 @@ fn write_file(file: AtomicFile, header: &[u8], level: i32, jobs: Receiver<Job>) 
                 metadata += 1;
                 data.put(&record)?;
             }
-            Job::Chunk(chunk) => {
+            Job::Chunk(mut chunk) => {
                 chunk_indexes.extend_from_slice(&write_chunk(&mut data, &mut compressor, &chunk)?);
                 chunks += 1;
                 // The final sync then waits for the last chunks only.
                 data.file.write_back()?;
+                chunk.clear();
+                // Full: the caller has spares enough and this one is freed.
+                let _ = spare.try_send(chunk);
             }
             Job::Finish(totals) => {
                 write_summary(&mut data, &totals, &chunk_indexes, (chunks, metadata), &metadata_indexes)?;
@@ -398,12 +438,24 @@ fn write_file(file: AtomicFile, header: &[u8], level: i32, jobs: Receiver<Job>) 
     Err(std::io::Error::other("MCAP output abandoned before it was finished"))
 }
 
+/// A zstd context and the buffer it compresses into (reused).
+struct Compressor {
+    zstd: zstd::bulk::Compressor<'static>,
+    out: Vec<u8>,
+}
+
+impl Compressor {
+    fn compress(&mut self, bytes: &[u8]) -> std::io::Result<&[u8]> {
+        self.out.clear();
+        // The capacity bounds the output: room for the worst case.
+        self.out.reserve(zstd::zstd_safe::compress_bound(bytes.len()));
+        self.zstd.compress_to_buffer(bytes, &mut self.out)?;
+        Ok(&self.out)
+    }
+}
+
 /// Write one chunk and its message indexes; returns its Chunk Index record.
-fn write_chunk(
-    data: &mut DataSection,
-    compressor: &mut zstd::bulk::Compressor<'_>,
-    chunk: &Chunk,
-) -> std::io::Result<Vec<u8>> {
+fn write_chunk(data: &mut DataSection, compressor: &mut Compressor, chunk: &Chunk) -> std::io::Result<Vec<u8>> {
     let compressed = compressor.compress(&chunk.records)?;
     let (start, end) = chunk.bounds.unwrap_or((0, 0));
     let chunk_at = data.at;
@@ -420,7 +472,7 @@ fn write_chunk(
     head.string("zstd");
     head.u64(compressed.len() as u64);
     data.put(&head)?;
-    data.put(&compressed)?;
+    data.put(compressed)?;
     let chunk_len = data.at - chunk_at;
     let mut indexes = Vec::new();
     let mut offsets = Vec::new();
