@@ -9,7 +9,8 @@
 #   2. `abins strapdown IMU.csv -o NAV.csv` on pyins's 1 h trajectory in rate
 #      form (360 000 rows; written by strapdown_speed.py's venv, with pyins);
 # and prints each case's wall times, sorted, the medians and their ratio
-# (what the runs print on standard error goes to BENCH_DIR/runs.err).
+# (what the runs print on standard error goes to BENCH_DIR/runs.err). Each
+# run writes fresh outputs: the previous run's are removed, untimed.
 #
 # Usage:   benchsuite/against_build.sh OLD_ABINS
 #          e.g. for the build of the day issue 14 was filed:
@@ -84,7 +85,12 @@ strapdown() {
 replay() {
     "$1" replay "$log" --sigma 1e-3 --quiet --lat 58 --lon 56 --alt 1000 \
         -o "$work/out.mcap" --report "$work/report" > /dev/null 2>> "$work/runs.err"
-    rm -rf "$work/out.mcap" "$work/report"
+}
+# The outputs of the previous run, removed before each timed run (deleting
+# 170 MB of old files is not the work being timed) and the disk synced.
+clean() {
+    rm -rf "$work/out.mcap" "$work/report" "$work/nav.csv"
+    sync
 }
 
 # case NAME FUNCTION: RUNS interleaved runs of old and new, then the summary.
@@ -95,6 +101,7 @@ case_() {
         for b in old new; do
             local bin="$old"
             [[ $b == new ]] && bin="$new"
+            clean
             t0=$(date +%s%N)
             "$f" "$bin"
             t1=$(date +%s%N)
