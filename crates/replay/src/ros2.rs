@@ -128,6 +128,7 @@ impl Time {
         i64::from(self.sec) * 1_000_000_000 + i64::from(self.nanosec)
     }
 
+    #[inline]
     fn write(&self, w: &mut CdrWriter) {
         w.write_i32(self.sec);
         w.write_u32(self.nanosec);
@@ -160,6 +161,7 @@ impl Header {
         Header { stamp: Time::from_secs_f64(time_s).unwrap_or_default(), frame_id: Cow::Owned(frame_id.to_owned()) }
     }
 
+    #[inline]
     fn write(&self, w: &mut CdrWriter) {
         self.stamp.write(w);
         w.write_string(&self.frame_id);
@@ -170,6 +172,7 @@ impl Header {
     }
 }
 
+#[inline]
 fn write_vec3(w: &mut CdrWriter, v: &Vector3<f64>) {
     w.write_f64_array(v.as_slice());
 }
@@ -178,6 +181,7 @@ fn read_vec3(r: &mut CdrReader<'_>) -> Result<Vector3<f64>, ReplayError> {
     Ok(Vector3::from(r.read_f64_array::<3>()?))
 }
 
+#[inline]
 fn write_quat(w: &mut CdrWriter, q: &Quaternion<f64>) {
     // geometry_msgs order is x, y, z, w, which is nalgebra's storage order.
     w.write_f64_array(q.coords.as_slice());
@@ -369,6 +373,7 @@ impl RosMessage for Vector3Stamped {
     const SCHEMA: &'static str =
         concat!("std_msgs/Header header\n", "geometry_msgs/Vector3 vector\n", def_header!(), def_vector3!());
 
+    #[inline]
     fn write_fields(&self, w: &mut CdrWriter) {
         self.header.write(w);
         write_vec3(w, &self.vector);
@@ -393,6 +398,7 @@ impl RosMessage for QuaternionStamped {
     const SCHEMA: &'static str =
         concat!("std_msgs/Header header\n", "geometry_msgs/Quaternion quaternion\n", def_header!(), def_quaternion!());
 
+    #[inline]
     fn write_fields(&self, w: &mut CdrWriter) {
         self.header.write(w);
         write_quat(w, &self.quaternion);
@@ -509,6 +515,7 @@ impl RosMessage for TwistStamped {
     const SCHEMA: &'static str =
         concat!("std_msgs/Header header\n", "geometry_msgs/Twist twist\n", def_header!(), def_twist!());
 
+    #[inline]
     fn write_fields(&self, w: &mut CdrWriter) {
         self.header.write(w);
         write_vec3(w, &self.linear);
