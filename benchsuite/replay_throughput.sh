@@ -75,6 +75,10 @@ measure() {
     local walls=() rss_max=0 samples="" i
     for ((i = 1; i <= runs; i++)); do
         local t0 t1 out="$work/replay.out" tv="$work/replay.time"
+        # Fresh outputs: the previous run's removed and the disk synced,
+        # untimed (deleting old files is not the work being timed).
+        rm -rf "$work"/out_*.mcap "$work"/report_*
+        sync
         t0=$(date +%s%N)
         /usr/bin/time -v -o "$tv" "$abins" replay "$log" --sigma 1e-3 --quiet \
             --lat 58 --lon 56 --alt 1000 "$@" > "$out" 2> "$work/replay.err" ||

@@ -12,6 +12,8 @@ rows), each case RUNS times (default 5), median wall time:
   abins CSV -> CSV         `abins strapdown IMU.csv -o NAV.csv`, end to end in
                            a subprocess (process start, parse, integrate,
                            format, fsync, rename)
+                           (each run writes a new file: the last one's is
+                           removed first, untimed)
   abins CSV -> MCAP        `abins strapdown IMU.csv -o NAV.mcap`
 
     python3 benchsuite/strapdown_speed.py     # sets up benchsuite/.venv (pyins) on first use
@@ -34,9 +36,11 @@ sys.path.insert(0, str(HERE))
 from pyins_crosscheck import ensure_venv  # noqa: E402  (the same venv, with pyins)
 
 
-def median_seconds(runs, f):
+def median_seconds(runs, f, before=lambda: None):
+    """Median wall time of `f` over `runs` calls, `before` run untimed ahead of each."""
     times = []
     for _ in range(runs):
+        before()
         t0 = time.perf_counter()
         f()
         times.append(time.perf_counter() - t0)
@@ -84,11 +88,18 @@ def main():
             return lambda: subprocess.run([abins, "strapdown", str(csv), "-o", str(work / out)] + init,
                                           check=True, stdout=subprocess.DEVNULL)
 
+        def fresh():
+            # Every run writes a new file: the previous run's outputs are
+            # removed and the disk synced, untimed.
+            for name in ("pyins_nav.csv", "nav.csv", "nav.mcap"):
+                (work / name).unlink(missing_ok=True)
+            os.sync()
+
         cases = [
             ("pyins integrate (in-process)", median_seconds(runs, lambda: pyins_integrate(imu))),
-            ("pyins CSV -> CSV (pandas)", median_seconds(runs, pyins_files)),
-            ("abins CSV -> CSV", median_seconds(runs, abins_to("nav.csv"))),
-            ("abins CSV -> MCAP", median_seconds(runs, abins_to("nav.mcap"))),
+            ("pyins CSV -> CSV (pandas)", median_seconds(runs, pyins_files, fresh)),
+            ("abins CSV -> CSV", median_seconds(runs, abins_to("nav.csv"), fresh)),
+            ("abins CSV -> MCAP", median_seconds(runs, abins_to("nav.mcap"), fresh)),
         ]
     base = dict(cases)["pyins integrate (in-process)"]
     print(f"strapdown on pyins's 1 h trajectory: {rows} rows, {runs} runs each, median wall time")
