@@ -300,14 +300,15 @@ impl ChunkedFile {
         c.index[slot].push((log_time_ns, offset as u64));
         c.bounds = Some(widen(c.bounds, log_time_ns));
         if c.records.len() >= CHUNK_BYTES {
-            self.close_chunk()?;
+            let next = self.spare.try_recv().unwrap_or_else(|_| Chunk::new());
+            self.close_chunk(next)?;
         }
         Ok(())
     }
 
-    /// Count the open chunk in the totals and send it to the writer thread.
-    fn close_chunk(&mut self) -> std::io::Result<()> {
-        let next = self.spare.try_recv().unwrap_or_else(|_| Chunk::new());
+    /// Count the open chunk in the totals and send it to the writer
+    /// thread; `next` is the chunk filled from now on.
+    fn close_chunk(&mut self, next: Chunk) -> std::io::Result<()> {
         let full = std::mem::replace(&mut self.chunk, next);
         let t = &mut self.totals;
         if let Some((start, end)) = full.bounds {
@@ -326,7 +327,7 @@ impl ChunkedFile {
     /// Close the last chunk, write the summary, and hand back the file.
     pub(crate) fn finish(mut self) -> std::io::Result<AtomicFile> {
         if self.chunk.bounds.is_some() {
-            self.close_chunk()?;
+            self.close_chunk(Chunk::default())?;
         }
         let totals = std::mem::take(&mut self.totals);
         self.send(Job::Finish(Box::new(totals)))?;
