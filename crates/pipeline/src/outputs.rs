@@ -478,7 +478,8 @@ impl Outputs {
     /// Write the report's summary and plots, then make every output appear.
     pub fn commit(self, summary: &Summary) -> Result<(), PipelineError> {
         // The report first: its plots render while the MCAP's writer thread
-        // compresses the last chunks.
+        // compresses the chunks already queued (up to four; the open one is
+        // sent when the MCAP is staged).
         let report = self.report.map(|r| r.finish(summary)).transpose()?;
         let mcap = self.mcap.map(McapSink::stage).transpose()?;
         Ok(abins_replay::commit_all(mcap.into_iter().chain(report).collect())?)

@@ -578,27 +578,33 @@ struct Plot {
 }
 
 /// Render `plots` into `dir`, on as many threads as there are cores (each
-/// thread takes the next plot not yet started); the first error is returned.
+/// thread takes the next plot not yet started). A failed plot stops the
+/// threads from starting others; the error of the first failed plot in
+/// `plots`' order is returned, after every thread is joined.
 fn render(dir: &StagedDir, plots: &[Plot]) -> Result<(), PipelineError> {
-    let next = std::sync::atomic::AtomicUsize::new(0);
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let next = AtomicUsize::new(0);
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).clamp(1, plots.len().max(1));
-    let work = || -> Result<(), abins_report::ReportError> {
+    let work = || -> Option<(usize, abins_report::ReportError)> {
         loop {
-            let Some(p) = plots.get(next.fetch_add(1, std::sync::atomic::Ordering::Relaxed)) else {
-                return Ok(());
-            };
-            p.chart.write_png(&dir.path_of(p.file), p.size_px.0, p.size_px.1)?;
+            let k = next.fetch_add(1, Ordering::Relaxed);
+            let p = plots.get(k)?;
+            if let Err(e) = p.chart.write_png(&dir.path_of(p.file), p.size_px.0, p.size_px.1) {
+                next.store(plots.len(), Ordering::Relaxed);
+                return Some((k, e));
+            }
         }
     };
-    std::thread::scope(|s| {
+    let failed = std::thread::scope(|s| {
         let helpers: Vec<_> = (1..threads).map(|_| s.spawn(work)).collect();
         let mine = work();
         let theirs = helpers.into_iter().map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)));
-        // Every thread is joined before the first error is returned.
-        let all: Vec<_> = std::iter::once(mine).chain(theirs).collect();
-        all.into_iter().collect::<Result<(), _>>()
-    })?;
-    Ok(())
+        std::iter::once(mine).chain(theirs).flatten().min_by_key(|(k, _)| *k)
+    });
+    match failed {
+        Some((_, e)) => Err(e.into()),
+        None => Ok(()),
+    }
 }
 
 impl Sink for ReportWriter {
@@ -610,6 +616,44 @@ impl Sink for ReportWriter {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every plot is written, on however many threads; a plot that cannot
+    /// be drawn fails the render with an error naming it, never a panic or
+    /// a silent gap.
+    #[test]
+    fn regress_render_writes_every_plot_and_returns_the_failed_ones_error() {
+        let tmp = tempfile::tempdir().unwrap();
+        let line = |name: &str, points: Vec<(f64, f64)>| Chart {
+            title: name.into(),
+            series: vec![Series { name: name.into(), points, mark: Mark::Line }],
+            ..Default::default()
+        };
+        let plot = |file, chart| Plot { file, chart, size_px: (200, 120) };
+        let good = |k: f64| line("good", vec![(0.0, k), (1.0, k + 1.0)]);
+        let dir = StagedDir::create(&tmp.path().join("ok")).unwrap();
+        let plots: Vec<Plot> = ["a.png", "b.png", "c.png", "d.png", "e.png"]
+            .into_iter()
+            .zip(0..)
+            .map(|(f, k)| plot(f, good(k as f64)))
+            .collect();
+        render(&dir, &plots).unwrap();
+        for p in &plots {
+            let bytes = std::fs::read(dir.path_of(p.file)).unwrap();
+            assert_eq!(&bytes[1..4], b"PNG", "{}", p.file);
+        }
+
+        let dir = StagedDir::create(&tmp.path().join("bad")).unwrap();
+        let nan = || line("nan", vec![(0.0, f64::NAN)]);
+        let plots =
+            vec![plot("a.png", good(0.0)), plot("b.png", nan()), plot("c.png", good(1.0)), plot("d.png", nan())];
+        match render(&dir, &plots) {
+            Err(PipelineError::Plot(abins_report::ReportError::Empty { path, .. })) => {
+                assert_eq!(path, dir.path_of("b.png"));
+            }
+            other => panic!("expected b.png's error, got {other:?}"),
+        }
+        assert!(dir.path_of("a.png").exists());
+    }
 
     fn feed(w: &mut PeakWindow, rate_hz: f64, seconds: f64, magnitude: impl Fn(f64) -> f64) {
         for k in 0..(rate_hz * seconds) as usize {
