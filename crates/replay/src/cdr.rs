@@ -327,8 +327,9 @@ impl CdrWriter {
     }
 
     /// Pad to a multiple of `N` (1, 2, 4 or 8) from the message start, then
-    /// append `bytes`: one 16-byte copy of the padding and the value, and
-    /// the excess cut (no call to memset or memcpy for a primitive).
+    /// append `bytes`: one fixed 16-byte copy of the padding and the value,
+    /// then the excess cut (inlined as a few moves, where the old padding
+    /// called memset).
     #[inline]
     fn put<const N: usize>(&mut self, bytes: [u8; N]) {
         const { assert!(N.is_power_of_two() && N <= 8) };

@@ -50,8 +50,12 @@ mod op {
 /// files differ by 0.2 %.
 const CHUNK_BYTES: usize = 1 << 22;
 
-/// A Message record's bytes before its data.
-const MESSAGE_HEAD_BYTES: usize = 1 + 8 + 2 + 4 + 8 + 8;
+/// Every record's opcode and `uint64` length, before its fields.
+const RECORD_PREFIX_BYTES: usize = 1 + 8;
+
+/// A Message record's bytes before its data: the prefix, then channel id
+/// (`uint16`), sequence (`uint32`), log and publish time (`uint64` each).
+const MESSAGE_HEAD_BYTES: usize = RECORD_PREFIX_BYTES + 2 + 4 + 8 + 8;
 
 /// Chunks in flight between the caller and the writer thread (bounds the
 /// memory when the disk or the compressor is slower than the chain).
@@ -281,18 +285,20 @@ impl ChunkedFile {
         let offset = c.records.len();
         // Opcode, the record length (set below), channel id, sequence, log
         // and publish time, in one copy.
+        const P: usize = RECORD_PREFIX_BYTES;
         let mut head = [0u8; MESSAGE_HEAD_BYTES];
         head[0] = op::MESSAGE;
-        head[9..11].copy_from_slice(&channel.to_le_bytes());
-        head[11..15].copy_from_slice(&sequence.to_le_bytes());
-        head[15..23].copy_from_slice(&log_time_ns.to_le_bytes());
-        head[23..31].copy_from_slice(&log_time_ns.to_le_bytes());
+        head[P..P + 2].copy_from_slice(&channel.to_le_bytes());
+        head[P + 2..P + 6].copy_from_slice(&sequence.to_le_bytes());
+        head[P + 6..P + 14].copy_from_slice(&log_time_ns.to_le_bytes());
+        head[P + 14..P + 22].copy_from_slice(&log_time_ns.to_le_bytes());
         c.records.extend_from_slice(&head);
         let mut w = CdrWriter::appending(std::mem::take(&mut c.records));
         write(&mut w);
         c.records = w.into_bytes();
-        let len = (c.records.len() - offset - 9) as u64;
-        c.records[offset + 1..offset + 9].copy_from_slice(&len.to_le_bytes());
+        // The record length counts what follows the prefix.
+        let len = (c.records.len() - offset - P) as u64;
+        c.records[offset + 1..offset + P].copy_from_slice(&len.to_le_bytes());
         let slot = usize::from(channel);
         if c.index.len() <= slot {
             c.index.resize_with(slot + 1, Vec::new);
