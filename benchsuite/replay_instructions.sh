@@ -46,8 +46,9 @@ valgrind --tool=callgrind --separate-threads=yes --callgrind-out-file="$work/cg/
     -o "$work/out.mcap" --report "$work/report" > /dev/null 2> "$work/cg/valgrind.err"
 
 # Thread files are numbered in order of creation; each is named by what runs
-# there. The plots render at the end on the main thread and a helper, which
-# may take over a finished thread's number (the log reader's, say).
+# there. The plots render at the end on the main thread and one helper per
+# further core, and a helper may take over a finished thread's number: its
+# instructions then count under that thread's name (say, log-reader+plots).
 echo "instructions (Ir) of abins replay -o --report, 40 001 samples ($abins)"
 total=0
 for f in "$work"/cg/cg.out-*; do
@@ -60,9 +61,12 @@ for f in "$work"/cg/cg.out-*; do
     elif grep -q 'FloatRows' <<< "$funcs"; then name=report-writer
     else name=other
     fi
-    printf '  %-14s %14s\n' "$name" "$ir"
+    if [[ $name != main ]] && grep -q 'Chart::write_png' <<< "$funcs"; then
+        name="$name+plots"
+    fi
+    printf '  %-20s %14s\n' "$name" "$ir"
 done
-printf '  %-14s %14s\n' "all threads" "$total"
+printf '  %-20s %14s\n' "all threads" "$total"
 echo "main thread, inclusive:"
 callgrind_annotate --inclusive=yes "$work/cg/cg.out-01" 2> /dev/null |
     grep -E 'McapSink as abins_pipeline::replay::Sink>::solved \[|ReportWriter as abins_pipeline::replay::Sink>::solved \[|Chains::advance \[' |
