@@ -31,20 +31,9 @@ runs="${RUNS:-9}"
 cargo build --release --quiet
 new="$root/target/release/abins"
 
-if [[ -n "${BENCH_DIR:-}" ]]; then
-    work="$BENCH_DIR"
-    mkdir -p "$work"
-else
-    work="$(mktemp -d "${TMPDIR:-/tmp}/abins-against.XXXXXX")"
-    trap 'rm -rf "$work"' EXIT
-fi
-
-log="$work/six_radial_200s.mcap"
-if [[ ! -s "$log" ]]; then
-    printf 'kind = "spinning-projectile"\nduration_s = 200\n' > "$work/scenario_200s.toml"
-    "$new" simulate --scenario "$work/scenario_200s.toml" --geometry fixtures/geometry/six_radial_rho0.1.toml \
-        -o "$log" --errors navigation --no-truth >&2
-fi
+source "$root/benchsuite/common.sh"
+bench_workdir against
+log=$(six_radial_log "$new" 200)
 
 # pyins's trajectory as CSV, and its initial state as flags (one per line).
 if [[ ! -s "$work/imu.csv" ]]; then

@@ -24,20 +24,9 @@ else
 fi
 command -v valgrind > /dev/null || { echo "needs valgrind" >&2; exit 1; }
 
-if [[ -n "${BENCH_DIR:-}" ]]; then
-    work="$BENCH_DIR"
-    mkdir -p "$work"
-else
-    work="$(mktemp -d "${TMPDIR:-/tmp}/abins-instructions.XXXXXX")"
-    trap 'rm -rf "$work"' EXIT
-fi
-
-log="$work/six_radial_40s.mcap"
-if [[ ! -s "$log" ]]; then
-    printf 'kind = "spinning-projectile"\nduration_s = 40\n' > "$work/scenario_40s.toml"
-    "$abins" simulate --scenario "$work/scenario_40s.toml" --geometry fixtures/geometry/six_radial_rho0.1.toml \
-        -o "$log" --errors navigation --no-truth --quiet
-fi
+source "$root/benchsuite/common.sh"
+bench_workdir instructions
+log=$(six_radial_log "$abins" 40)
 
 rm -rf "$work/cg" "$work/out.mcap" "$work/report"
 mkdir -p "$work/cg"

@@ -38,7 +38,6 @@ cd "$root"
 
 runs="${RUNS:-3}"
 long_s="${LONG_S:-2000}"
-geometry="fixtures/geometry/six_radial_rho0.1.toml"
 
 if [[ -n "${ABINS:-}" ]]; then
     abins="$ABINS"
@@ -49,24 +48,8 @@ fi
 [[ -x "$abins" ]] || { echo "not executable: $abins" >&2; exit 1; }
 [[ -x /usr/bin/time ]] || { echo "needs GNU time at /usr/bin/time" >&2; exit 1; }
 
-if [[ -n "${BENCH_DIR:-}" ]]; then
-    work="$BENCH_DIR"
-    mkdir -p "$work"
-else
-    work="$(mktemp -d "${TMPDIR:-/tmp}/abins-replay-bench.XXXXXX")"
-    trap 'rm -rf "$work"' EXIT
-fi
-
-# simulate LENGTH_S -> prints the log path (reused if present)
-simulate() {
-    local len="$1" log="$work/six_radial_${1}s.mcap"
-    if [[ ! -s "$log" ]]; then
-        printf 'kind = "spinning-projectile"\nduration_s = %s\n' "$len" > "$work/scenario_${len}s.toml"
-        "$abins" simulate --scenario "$work/scenario_${len}s.toml" --geometry "$geometry" \
-            -o "$log" --errors navigation --no-truth >&2
-    fi
-    echo "$log"
-}
+source "$root/benchsuite/common.sh"
+bench_workdir replay-bench
 
 # measure LABEL LOG [extra replay args...]: RUNS replays, one summary line
 measure() {
@@ -97,8 +80,8 @@ measure() {
     }'
 }
 
-short_log=$(simulate 200)
-long_log=$(simulate "$long_s")
+short_log=$(six_radial_log "$abins" 200)
+long_log=$(six_radial_log "$abins" "$long_s")
 
 echo
 echo "abins replay throughput ($abins, $runs runs each; median wall, max peak RSS)"
