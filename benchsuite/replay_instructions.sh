@@ -47,7 +47,7 @@ for f in "$work"/cg/cg.out-*; do
     if grep -q 'abins::main' <<< "$funcs"; then name=main
     elif grep -q 'ZSTD_compress' <<< "$funcs"; then name=mcap-writer
     elif grep -q 'next_sample_into' <<< "$funcs"; then name=log-reader
-    elif grep -q 'FloatRows' <<< "$funcs"; then name=report-writer
+    elif grep -q 'FloatCsv' <<< "$funcs"; then name=report-writer
     else name=other
     fi
     if [[ $name != main ]] && grep -q 'Chart::write_png' <<< "$funcs"; then

@@ -5,7 +5,7 @@
 use crate::replay::{Sink, Solved};
 use crate::{BandSummary, PipelineError, Summary, WriteBehind};
 use abins_navigation::{NavState, StateDifference};
-use abins_replay::{FloatRows, ReplayError, Staged, StagedDir};
+use abins_replay::{FloatCsv, ReplayError, Staged, StagedDir};
 use abins_report::{Chart, Mark, Series};
 use std::io::Write;
 use std::path::Path;
@@ -213,7 +213,7 @@ pub struct ReportWriter {
     /// `timeseries.csv`, formatted and written on a thread of its own
     /// (declared first: dropped unfinished, its thread is done with the
     /// file before the directory is removed).
-    csv: WriteBehind<TimeseriesCsv, [f64; 24]>,
+    csv: WriteBehind<FloatCsv<std::io::BufWriter<std::fs::File>>, [f64; 24]>,
     dir: StagedDir,
     origin: Option<NavState>,
     /// Time of the first row: plots run from 0 (log stamps are often epoch
@@ -278,61 +278,17 @@ pub fn timeseries_values(s: &Solved<'_>) -> [f64; 24] {
     Row::of(s).values()
 }
 
-/// `timeseries.csv` rows between starts of its write-back to disk (about
-/// 20 MB).
-const WRITE_BACK_ROWS: u64 = 1 << 16;
-
-/// `timeseries.csv` as it is written ([`FloatRows`]: an empty field for
-/// NaN, where a reference is absent).
-struct TimeseriesCsv {
-    file: std::io::BufWriter<std::fs::File>,
-    /// Where the file will be, for errors.
-    path: std::path::PathBuf,
-    block: FloatRows,
-    rows: u64,
-}
-
-impl TimeseriesCsv {
-    /// Start the file in `dir`, with its header.
-    fn create(dir: &StagedDir) -> Result<Self, PipelineError> {
-        let mut file = dir.create_file("timeseries.csv")?;
-        let path = dir.final_path().join("timeseries.csv");
-        writeln!(file, "{}", TIMESERIES_COLUMNS.join(","))
-            .map_err(|error| ReplayError::Io { path: path.clone(), error })?;
-        Ok(TimeseriesCsv { file, path, block: FloatRows::new(""), rows: 0 })
-    }
-
-    fn io_err(&self) -> impl Fn(std::io::Error) -> ReplayError + '_ {
-        |error| ReplayError::Io { path: self.path.clone(), error }
-    }
-
-    /// One row.
-    fn write(&mut self, values: &[f64; 24]) -> Result<(), ReplayError> {
-        self.block.push(&mut self.file, values).map_err(self.io_err())?;
-        self.rows += 1;
-        if self.rows.is_multiple_of(WRITE_BACK_ROWS) {
-            // A long file's final sync then waits for its tail only.
-            self.file.flush().map_err(self.io_err())?;
-            abins_replay::start_write_back(self.file.get_ref());
-        }
-        Ok(())
-    }
-
-    /// Write the rest.
-    fn finish(mut self) -> Result<(), ReplayError> {
-        self.block.write_out(&mut self.file).map_err(self.io_err())?;
-        self.file.flush().map_err(self.io_err())
-    }
-}
-
 impl ReportWriter {
     /// Stage the report directory `dir` and start `timeseries.csv` in it.
     /// `output_rate_hz` thins `timeseries.csv` (the plots and the summary
     /// see every sample).
     pub fn create(dir: &Path, output_rate_hz: Option<f64>) -> Result<Self, PipelineError> {
         let staged = StagedDir::create(dir)?;
-        let csv = TimeseriesCsv::create(&staged)?;
-        let csv = WriteBehind::start("report-writer", csv, TimeseriesCsv::write)?;
+        // An empty field for NaN, where a reference is absent.
+        let file = staged.create_file("timeseries.csv")?;
+        let path = staged.final_path().join("timeseries.csv");
+        let csv = FloatCsv::create(file, &path, &TIMESERIES_COLUMNS.join(","), "")?;
+        let csv = WriteBehind::start("report-writer", csv, |csv, row: &[f64; 24]| csv.push(row))?;
         Ok(ReportWriter {
             dir: staged,
             csv,

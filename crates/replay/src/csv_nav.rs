@@ -6,7 +6,8 @@ use crate::output::AtomicFile;
 use abins_attitude::euler_from_quat;
 use abins_navigation::NavState;
 use nalgebra::Vector3;
-use std::io::Write;
+use std::fs::File;
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 /// Header of a navigation CSV (the column names of the peer `pyins`).
@@ -35,31 +36,124 @@ pub fn nav_row(s: &NavState) -> [f64; 10] {
 /// m, m/s, deg) to a file that gets its final name on [`NavCsvWriter::finish`].
 #[derive(Debug)]
 pub struct NavCsvWriter {
-    path: PathBuf,
-    out: AtomicFile,
-    rows: u64,
-    block: FloatRows,
-}
-
-fn write_err(path: &Path) -> impl Fn(std::io::Error) -> ReplayError + '_ {
-    move |source| ReplayError::Io { path: path.to_owned(), error: source }
+    csv: FloatCsv<AtomicFile>,
 }
 
 impl NavCsvWriter {
     /// Start writing `path`.
     pub fn create(path: &Path) -> Result<Self, ReplayError> {
-        let mut out = AtomicFile::create(path)?;
-        writeln!(out, "{NAV_HEADER}").map_err(write_err(path))?;
-        Ok(NavCsvWriter { path: path.to_owned(), out, rows: 0, block: FloatRows::new("NaN") })
+        Ok(NavCsvWriter { csv: FloatCsv::create(AtomicFile::create(path)?, path, NAV_HEADER, "NaN")? })
     }
 
     /// Append one state ([`nav_row`]).
     pub fn write(&mut self, s: &NavState) -> Result<(), ReplayError> {
-        self.block.push(&mut self.out, &nav_row(s)).map_err(write_err(&self.path))?;
+        self.csv.push(&nav_row(s))
+    }
+
+    /// Rows written so far.
+    pub fn rows(&self) -> u64 {
+        self.csv.rows()
+    }
+
+    /// Complete the file under its final name.
+    pub fn finish(self) -> Result<(), ReplayError> {
+        self.csv.finish()?.commit()
+    }
+}
+
+/// Writes an IMU log in the form [`crate::ImuCsvReader`] reads.
+#[derive(Debug)]
+pub struct ImuCsvWriter {
+    csv: FloatCsv<AtomicFile>,
+}
+
+impl ImuCsvWriter {
+    /// Start writing `path` in the given form.
+    pub fn create(path: &Path, form: ImuForm) -> Result<Self, ReplayError> {
+        let header = form.columns().join(",");
+        Ok(ImuCsvWriter { csv: FloatCsv::create(AtomicFile::create(path)?, path, &header, "NaN")? })
+    }
+
+    /// Append one row: the time and the two triads (rate/accel or theta/dv).
+    pub fn write(&mut self, time_s: f64, a: &Vector3<f64>, b: &Vector3<f64>) -> Result<(), ReplayError> {
+        self.csv.push(&[time_s, a.x, a.y, a.z, b.x, b.y, b.z])
+    }
+
+    /// Complete the file under its final name.
+    pub fn finish(self) -> Result<(), ReplayError> {
+        self.csv.finish()?.commit()
+    }
+}
+
+/// An output file that can be told to start writing its data to disk
+/// without waiting ([`crate::start_write_back`]), so that a long file's
+/// final sync waits for its tail only.
+pub trait WriteBack: Write {
+    /// Flush, and start writing what the file holds to disk.
+    fn write_back(&mut self) -> std::io::Result<()>;
+}
+
+impl WriteBack for AtomicFile {
+    fn write_back(&mut self) -> std::io::Result<()> {
+        AtomicFile::write_back(self)
+    }
+}
+
+impl WriteBack for BufWriter<File> {
+    fn write_back(&mut self) -> std::io::Result<()> {
+        self.flush()?;
+        crate::start_write_back(self.get_ref());
+        Ok(())
+    }
+}
+
+/// Bytes of text gathered before they go to the file in one write.
+const BLOCK_BYTES: usize = 64 * 1024;
+
+/// Rows between starts of a file's write-back (10–20 MB of text).
+const WRITE_BACK_ROWS: u64 = 1 << 16;
+
+/// A CSV file of float rows: the navigation and IMU CSVs and the report's
+/// `timeseries.csv`. The text is gathered into blocks of 64 KiB: a full
+/// block goes to the file in one write, which a file's 8 KiB buffer hands
+/// straight to the system (row by row, every byte was copied once more,
+/// into that buffer). Every 65 536 rows the file's write-back starts.
+///
+/// The one float format of every CSV abins writes: the shortest text that
+/// reads back to the same `f64` (serde_json's printer: `1.5`, `100.0`,
+/// `-0.0`, `1e-7`, `4.973042830621006e-17`), `inf`, `-inf`, and NaN as the
+/// writer chooses; what `str::parse`, numpy and pandas read back to the
+/// same bits, and several times faster than `{}` (which also spells 5e-17
+/// with 16 zeros).
+#[derive(Debug)]
+pub struct FloatCsv<W> {
+    out: W,
+    /// The file's name in errors (its final one).
+    path: PathBuf,
+    text: Vec<u8>,
+    nan: &'static str,
+    rows: u64,
+}
+
+impl<W: WriteBack> FloatCsv<W> {
+    /// Start `out`, the file to be called `path`, with the `header` line;
+    /// NaN is written as `nan` (`"NaN"`, or `""`: an empty field).
+    pub fn create(mut out: W, path: &Path, header: &str, nan: &'static str) -> Result<Self, ReplayError> {
+        writeln!(out, "{header}").map_err(write_err(path))?;
+        Ok(FloatCsv { out, path: path.to_owned(), text: Vec::with_capacity(BLOCK_BYTES + 1024), nan, rows: 0 })
+    }
+
+    /// Append `values` as one row.
+    pub fn push(&mut self, values: &[f64]) -> Result<(), ReplayError> {
+        push_row(&mut self.text, values, self.nan);
         self.rows += 1;
-        if self.rows.is_multiple_of(1 << 16) {
-            // About 10 MB: the final sync then waits for the tail only.
-            self.out.write_back().map_err(write_err(&self.path))?;
+        let err = write_err(&self.path);
+        if self.text.len() >= BLOCK_BYTES {
+            self.out.write_all(&self.text).map_err(&err)?;
+            self.text.clear();
+        }
+        if self.rows.is_multiple_of(WRITE_BACK_ROWS) {
+            self.out.write_back().map_err(&err)?;
         }
         Ok(())
     }
@@ -69,100 +163,40 @@ impl NavCsvWriter {
         self.rows
     }
 
-    /// Complete the file under its final name.
-    pub fn finish(mut self) -> Result<(), ReplayError> {
-        self.block.write_out(&mut self.out).map_err(write_err(&self.path))?;
-        self.out.commit()
+    /// Write the rest and flush; the file comes back (to be committed).
+    pub fn finish(mut self) -> Result<W, ReplayError> {
+        let err = write_err(&self.path);
+        self.out.write_all(&self.text).and_then(|_| self.out.flush()).map_err(err)?;
+        Ok(self.out)
     }
 }
 
-/// Rows of floats as CSV text, gathered into blocks of about
-/// [`FloatRows::BLOCK_BYTES`]: a full block goes to the file in one write,
-/// which a file's 8 KiB buffer hands straight to the system (row by row,
-/// every byte was copied once more, into that buffer). The one float
-/// format of every CSV abins writes: the shortest text that reads back to
-/// the same `f64` (serde_json's printer: `1.5`, `100.0`, `-0.0`, `1e-7`,
-/// `4.973042830621006e-17`), `inf`, `-inf`, and NaN as the writer chooses;
-/// what `str::parse`, numpy and pandas read back to the same bits, and
-/// several times faster than `{}` (which also spells 5e-17 with 16 zeros).
-#[derive(Debug)]
-pub struct FloatRows {
-    text: Vec<u8>,
-    nan: &'static str,
+fn write_err(path: &Path) -> impl Fn(std::io::Error) -> ReplayError + '_ {
+    move |error| ReplayError::Io { path: path.to_owned(), error }
 }
 
-impl FloatRows {
-    /// Bytes gathered before a block is written.
-    pub const BLOCK_BYTES: usize = 64 * 1024;
-
-    /// Rows that spell NaN as `nan` (`"NaN"`, or `""`: an empty field).
-    pub fn new(nan: &'static str) -> Self {
-        FloatRows { text: Vec::new(), nan }
-    }
-
-    /// Append `values` as one `\n`-terminated row, and write the block to
-    /// `out` once full.
-    pub fn push(&mut self, out: &mut impl Write, values: &[f64]) -> std::io::Result<()> {
-        for (k, &x) in values.iter().enumerate() {
-            if k > 0 {
-                self.text.push(b',');
-            }
-            if x.is_finite() {
-                // Writing to a Vec cannot fail.
-                let _ = serde_json::to_writer(&mut self.text, &x);
+/// `values` as one `\n`-terminated CSV row appended to `text`, in
+/// [`FloatCsv`]'s float format, NaN spelled `nan`.
+fn push_row(text: &mut Vec<u8>, values: &[f64], nan: &str) {
+    for (k, &x) in values.iter().enumerate() {
+        if k > 0 {
+            text.push(b',');
+        }
+        if x.is_finite() {
+            // Writing to a Vec cannot fail.
+            let _ = serde_json::to_writer(&mut *text, &x);
+        } else {
+            let word = if x.is_nan() {
+                nan
+            } else if x > 0.0 {
+                "inf"
             } else {
-                let word = if x.is_nan() {
-                    self.nan
-                } else if x > 0.0 {
-                    "inf"
-                } else {
-                    "-inf"
-                };
-                self.text.extend_from_slice(word.as_bytes());
-            }
+                "-inf"
+            };
+            text.extend_from_slice(word.as_bytes());
         }
-        self.text.push(b'\n');
-        if self.text.len() >= Self::BLOCK_BYTES {
-            self.write_out(out)?;
-        }
-        Ok(())
     }
-
-    /// Write what the block holds to `out` and empty it (at the end, and
-    /// before anything else is written to `out`).
-    pub fn write_out(&mut self, out: &mut impl Write) -> std::io::Result<()> {
-        out.write_all(&self.text)?;
-        self.text.clear();
-        Ok(())
-    }
-}
-
-/// Writes an IMU log in the form [`crate::ImuCsvReader`] reads.
-#[derive(Debug)]
-pub struct ImuCsvWriter {
-    path: PathBuf,
-    out: AtomicFile,
-    block: FloatRows,
-}
-
-impl ImuCsvWriter {
-    /// Start writing `path` in the given form.
-    pub fn create(path: &Path, form: ImuForm) -> Result<Self, ReplayError> {
-        let mut out = AtomicFile::create(path)?;
-        writeln!(out, "{}", form.columns().join(",")).map_err(write_err(path))?;
-        Ok(ImuCsvWriter { path: path.to_owned(), out, block: FloatRows::new("NaN") })
-    }
-
-    /// Append one row: the time and the two triads (rate/accel or theta/dv).
-    pub fn write(&mut self, time_s: f64, a: &Vector3<f64>, b: &Vector3<f64>) -> Result<(), ReplayError> {
-        self.block.push(&mut self.out, &[time_s, a.x, a.y, a.z, b.x, b.y, b.z]).map_err(write_err(&self.path))
-    }
-
-    /// Complete the file under its final name.
-    pub fn finish(mut self) -> Result<(), ReplayError> {
-        self.block.write_out(&mut self.out).map_err(write_err(&self.path))?;
-        self.out.commit()
-    }
+    text.push(b'\n');
 }
 
 #[cfg(test)]
@@ -177,7 +211,7 @@ mod tests {
     #[test]
     fn regress_every_row_reaches_the_file_across_blocks() {
         let dir = tempfile::tempdir().unwrap();
-        let n = 3 * FloatRows::BLOCK_BYTES / 100 + 17; // rows are about 180 and 120 bytes
+        let n = 3 * BLOCK_BYTES / 100 + 17; // rows are about 180 and 120 bytes
         let state = |k: usize| {
             let t = k as f64 * 0.01;
             NavState {
@@ -233,20 +267,16 @@ mod tests {
             values.push((state >> 11) as f64 / (1u64 << 53) as f64 * 720.0 - 360.0);
         }
         values.extend([f64::NAN, f64::INFINITY, -f64::INFINITY]);
-        let mut rows = FloatRows::new("NaN");
         let mut out = Vec::new();
         for x in values {
-            rows.push(&mut out, &[x]).unwrap();
-            rows.write_out(&mut out).unwrap();
+            push_row(&mut out, &[x], "NaN");
             let text = std::str::from_utf8(&out).unwrap().trim_end_matches('\n');
             let back: f64 = text.parse().unwrap_or_else(|_| panic!("{text:?} does not parse"));
             assert!(back.to_bits() == x.to_bits() || (x.is_nan() && back.is_nan()), "{x:?} printed {text:?}");
             out.clear();
         }
         // NaN as the writer spells it: an empty field.
-        let mut rows = FloatRows::new("");
-        rows.push(&mut out, &[1.5, f64::NAN, -f64::INFINITY]).unwrap();
-        rows.write_out(&mut out).unwrap();
+        push_row(&mut out, &[1.5, f64::NAN, -f64::INFINITY], "");
         assert_eq!(out, b"1.5,,-inf\n");
     }
 }

@@ -22,7 +22,7 @@ mod schema_check;
 
 pub use csv_array::CsvArrayReader;
 pub use csv_imu::{ImuCsvReader, ImuForm, ImuRecord};
-pub use csv_nav::{FloatRows, ImuCsvWriter, NAV_HEADER, NavCsvWriter, nav_row};
+pub use csv_nav::{FloatCsv, ImuCsvWriter, NAV_HEADER, NavCsvWriter, WriteBack, nav_row};
 pub use error::ReplayError;
 pub use export::{TopicExport, export_schemas};
 pub use geometry_file::{
