@@ -247,33 +247,16 @@ impl CsvRows {
     /// field, its fields unquoted as the `csv` crate reads them
     /// ([`Quoting`]).
     fn split_quoted(&mut self, line: u64) -> Result<(), ReplayError> {
-        let end = loop {
+        let (raw, ranges, end) = loop {
             let bytes = &self.buf[self.start..self.end];
-            match quoted_record_end(bytes) {
-                Some(i) => break i,
-                None if self.eof => break bytes.len(),
-                None => self.more(line)?,
+            match unquote(bytes) {
+                (raw, ranges, Some(end)) => break (raw, ranges, end),
+                (raw, ranges, None) if self.eof => break (raw, ranges, bytes.len()),
+                // The record goes on past what is read: read more, start over.
+                _ => self.more(line)?,
             }
         };
         let bytes = &self.buf[self.start..self.start + end];
-        let mut raw = Vec::with_capacity(end);
-        let mut ranges = Vec::new();
-        let (mut state, mut field_start) = (Quoting::FieldStart, 0);
-        for &b in bytes {
-            let (next, byte) = state.next(b);
-            state = next;
-            match byte {
-                Byte::Keep => raw.push(b),
-                Byte::Drop => {}
-                Byte::FieldEnd => {
-                    ranges.push(field_start..raw.len());
-                    field_start = raw.len();
-                }
-                // `end` is the record's first end: not inside `bytes`.
-                Byte::RecordEnd => break,
-            }
-        }
-        ranges.push(field_start..raw.len());
         let mut text = String::with_capacity(raw.len());
         self.fields.clear();
         for (k, r) in ranges.into_iter().enumerate() {
@@ -368,18 +351,32 @@ impl Quoting {
     }
 }
 
-/// Where the record at the start of `bytes` ends: its first `\n` or `\r`
-/// outside a quoted field ([`Quoting`]). `None`: not in `bytes`.
-fn quoted_record_end(bytes: &[u8]) -> Option<usize> {
-    let mut state = Quoting::FieldStart;
+/// The record at the start of `bytes`, its fields unquoted ([`Quoting`]):
+/// their text one after another, each field's range in it, and where the
+/// record ends (its first `\n` or `\r` outside a quoted field; `None`: not
+/// in `bytes`).
+fn unquote(bytes: &[u8]) -> (Vec<u8>, Vec<Range<usize>>, Option<usize>) {
+    let mut raw = Vec::with_capacity(bytes.len().min(256));
+    let mut ranges = Vec::new();
+    let (mut state, mut field_start) = (Quoting::FieldStart, 0);
     for (i, &b) in bytes.iter().enumerate() {
         let (next, byte) = state.next(b);
-        if let Byte::RecordEnd = byte {
-            return Some(i);
+        match byte {
+            Byte::Keep => raw.push(b),
+            Byte::Drop => {}
+            Byte::FieldEnd => {
+                ranges.push(field_start..raw.len());
+                field_start = raw.len();
+            }
+            Byte::RecordEnd => {
+                ranges.push(field_start..raw.len());
+                return (raw, ranges, Some(i));
+            }
         }
         state = next;
     }
-    None
+    ranges.push(field_start..raw.len());
+    (raw, ranges, None)
 }
 
 /// `range` of `bytes` without the ASCII white space `str::trim` removes
