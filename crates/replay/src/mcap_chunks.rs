@@ -44,10 +44,12 @@ mod op {
     pub const DATA_END: u8 = 0x0F;
 }
 
-/// Uncompressed bytes after which a chunk is closed. 4 MiB: replay with
-/// `-o` of 200 000 samples (display topics at 100 Hz) took 1.47 s (median of 4) against 1.82 s with
-/// 1 MiB chunks (a frame's set-up per call) and no less with 8 MiB; the
-/// files differ by 0.2 %.
+/// Uncompressed bytes after which a chunk is closed. 4 MiB: when the
+/// writer made a zstd frame set-up per call, replay with `-o` of 200 000
+/// samples took 1.47 s (median of 4) against 1.82 s with 1 MiB chunks and
+/// no less with 8 MiB; with today's writer (one bulk call a chunk, buffers
+/// reused) 1 MiB chunks were no faster with `-o --report` (15 interleaved
+/// pairs). The files differ by 0.2 %.
 const CHUNK_BYTES: usize = 1 << 22;
 
 /// Every record's opcode and `uint64` length, before its fields.

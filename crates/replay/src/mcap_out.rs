@@ -74,10 +74,13 @@ impl std::fmt::Debug for McapOut {
 /// zstd level of every chunk (see [`McapOut::create`]). Measured on the
 /// default replay output of 200 000 six-radial samples (the per-sample
 /// topics at the log's 1 kHz, the display topics at 100 Hz: 2.1 M
-/// messages, 201 MiB of records; 2 cores): levels 1 and −3 took 1.46–1.57
-/// and 1.37–1.42 s end to end and made files of 94.4 and 101.2 MB; −6 made
-/// 125 MB, −20 150 MB and −100 223 MB (more than the records: they are
-/// mostly floats) in times within the noise of −3's.
+/// messages, 201 MiB of records; 2 cores), `-o --report` in interleaved
+/// pairs against −3 (101.9 MB): −1 took 7 % more CPU (0.94 against 0.88 s)
+/// for 96.4 MB, −5 was no faster and made 113 MB, and chunks left
+/// uncompressed (245 MB) saved only 8 % of the wall time, the bytes written
+/// costing nearly what zstd does. Earlier, with another writer: level 1
+/// made 94.4 MB, −6 125 MB, −20 150 MB and −100 223 MB (more than the
+/// records: they are mostly floats), none faster than −3.
 pub const ZSTD_LEVEL: i32 = -3;
 
 /// What a ROS 2 publisher of this log would have offered (rosbag2's
